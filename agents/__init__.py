@@ -1,0 +1,1 @@
+"""Robot brains (CBR and reactive attackers, defender, goalie) and the robot process."""

@@ -1,0 +1,1 @@
+"""Key expressions, message types, the msgpack codec and the Transport interface."""

@@ -1,0 +1,1 @@
+"""Fault plans, faulty transport, process faults, noise, invariant checkers, reports."""

@@ -1,0 +1,166 @@
+"""The field, the robots, the ball and the kicks, as plain constants and pure functions.
+
+This module imports nothing of the project and nothing but the standard library, so the
+CBR engine and the robot brains can share the field's facts without pulling in pymunk or
+Zenoh. Units: millimetres, radians, seconds. Origin at the centre spot; the yellow goal is
+on the -x end line, the cyan goal on the +x end line.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Final, Literal
+
+Goal = Literal["yellow", "cyan"]
+GOALS: Final[tuple[Goal, Goal]] = ("yellow", "cyan")
+
+# Field of play (inside the lines) and carpet (where robots may walk).
+FIELD_HALF_X: Final = 2700.0
+FIELD_HALF_Y: Final = 1800.0
+CARPET_HALF_X: Final = 3000.0
+CARPET_HALF_Y: Final = 2000.0
+
+# Goals: mouth between the posts, depth behind the end line.
+GOAL_HALF_WIDTH: Final = 400.0
+GOAL_DEPTH: Final = 500.0
+POST_RADIUS: Final = 25.0
+
+# Penalty area in front of each goal.
+PENALTY_DEPTH: Final = 650.0
+PENALTY_HALF_WIDTH: Final = 650.0
+
+# An out over the end line at most this far outside a post counts as "close" (paper §6.1.3).
+CLOSE_MARGIN: Final = 250.0
+
+BALL_RADIUS: Final = 42.5
+
+# Sony AIBO ERS-7 class robot.
+ROBOT_LENGTH: Final = 300.0
+ROBOT_WIDTH: Final = 180.0
+MAX_FORWARD_SPEED: Final = 300.0
+MAX_SIDE_SPEED: Final = 200.0
+MAX_TURN_RATE: Final = 2.0
+MAX_SPEED_WITH_BALL: Final = 200.0
+# The ball sits this far in front of the robot's centre when held (chest grab).
+HOLD_DISTANCE: Final = ROBOT_LENGTH / 2 + BALL_RADIUS
+# A grab reaches a ball whose centre is within this distance of the hold point.
+GRAB_REACH: Final = 90.0
+GRAB_FAILURE_PROBABILITY: Final = 0.15
+
+CONTROL_PERIOD: Final = 0.1
+PHYSICS_SUBSTEP: Final = 0.01
+
+# Fuzzy-membership and similarity thresholds of the paper (exp(-1), printed as 0.367).
+THRESHOLD: Final = 0.367
+
+
+def defending_goal_x(goal: Goal) -> float:
+    """The x of the end line of the goal a team defends."""
+    return -FIELD_HALF_X if goal == "yellow" else FIELD_HALF_X
+
+
+def attack_sign(defending: Goal) -> float:
+    """+1 when the team attacks towards +x (it defends yellow), else -1."""
+    return 1.0 if defending == "yellow" else -1.0
+
+
+def other_goal(goal: Goal) -> Goal:
+    return "cyan" if goal == "yellow" else "yellow"
+
+
+def in_field(x: float, y: float) -> bool:
+    return -FIELD_HALF_X <= x <= FIELD_HALF_X and -FIELD_HALF_Y <= y <= FIELD_HALF_Y
+
+
+def in_penalty_area(x: float, y: float, goal: Goal) -> bool:
+    """True inside the penalty area in front of `goal` (the end line to 650 mm out)."""
+    gx = defending_goal_x(goal)
+    depth = (x - gx) * (1.0 if goal == "yellow" else -1.0)
+    return 0.0 <= depth <= PENALTY_DEPTH and abs(y) <= PENALTY_HALF_WIDTH
+
+
+@dataclass(frozen=True)
+class KickSpec:
+    """One kick of the robot and the fuzzy trajectory (paper §4.3.1) that describes it.
+
+    The simulator draws the ball's rolling distance from a normal law of mean `distance`
+    (a pass: the target distance) and relative spread `distance_sd`, and its direction
+    from the robot's heading plus `angle` with spread `angle_sd`. The case base's
+    ball-path segments use `segment()` below, so cases and simulator describe the same
+    kick; a test checks that most simulated end points fall inside the segment.
+    """
+
+    name: str
+    angle: float
+    distance: float
+    distance_sd: float
+    angle_sd: float
+    rmin: float
+    rmax: float
+
+    def segment_length(self, distance: float | None = None) -> float:
+        """Trajectory length: the nominal roll plus three spreads, so long kicks stay inside."""
+        nominal = self.distance if distance is None else distance
+        return nominal * (1.0 + 3.0 * self.distance_sd)
+
+
+KICKS: Final[dict[str, KickSpec]] = {
+    "forward": KickSpec("forward", 0.0, 1800.0, 0.07, 0.06, 100.0, 400.0),
+    "left": KickSpec("left", math.pi / 2, 1200.0, 0.10, 0.10, 100.0, 400.0),
+    "right": KickSpec("right", -math.pi / 2, 1200.0, 0.10, 0.10, 100.0, 400.0),
+    "pass": KickSpec("pass", 0.0, 1500.0, 0.08, 0.05, 100.0, 300.0),
+}
+KICK_TYPES: Final = tuple(KICKS)
+# Passes shorter or longer than this are not modelled by the kick.
+PASS_MIN_DISTANCE: Final = 300.0
+PASS_MAX_DISTANCE: Final = 3000.0
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A fuzzy ball trajectory from `start` to `end` with radii rmin (at start) and rmax."""
+
+    start: tuple[float, float]
+    end: tuple[float, float]
+    rmin: float
+    rmax: float
+
+    def membership(self, qx: float, qy: float) -> float:
+        """µ of the paper's Fig. 7: exp(-(v/ρ(u))²) for 0 ≤ u ≤ l, else 0."""
+        sx, sy = self.start
+        ex, ey = self.end
+        dx, dy = ex - sx, ey - sy
+        length = math.hypot(dx, dy)
+        if length == 0.0:
+            return 0.0
+        ux, uy = dx / length, dy / length
+        px, py = qx - sx, qy - sy
+        u = px * ux + py * uy
+        if u < 0.0 or u > length:
+            return 0.0
+        v = -px * uy + py * ux
+        rho = self.rmin + (self.rmax - self.rmin) * u / length
+        return math.exp(-((v / rho) ** 2))
+
+
+def kick_segment(
+    kind: str,
+    start: tuple[float, float],
+    direction: float,
+    distance: float | None = None,
+) -> Segment:
+    """The trajectory of a kick of `kind` from `start` along the global `direction`.
+
+    `distance` is the target distance of a pass; other kicks have a fixed roll.
+    """
+    spec = KICKS[kind]
+    length = spec.segment_length(distance)
+    end = (start[0] + length * math.cos(direction), start[1] + length * math.sin(direction))
+    return Segment(start, end, spec.rmin, spec.rmax)
+
+
+def wrap_angle(theta: float) -> float:
+    """Angle in (-pi, pi]."""
+    wrapped = math.remainder(theta, 2.0 * math.pi)
+    return math.pi if wrapped == -math.pi else wrapped

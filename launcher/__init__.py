@@ -1,0 +1,1 @@
+"""The local process launcher, the in-process runner and the `cbrsoccer` command."""

@@ -1,0 +1,1 @@
+"""Trial lifecycle, outcome rules, metrics, the SQLite store and the scoreboard."""
