@@ -1,0 +1,101 @@
+"""The readable engine: Algorithms 1 and 2 of the paper, one case at a time.
+
+It is the definition the fast engine (`cbr.fast`) is tested against, and it can say for
+every case which test it failed and by how much (`explain`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from cbr.casebase import CaseBase
+from cbr.measures import (
+    COST_THRESHOLD,
+    adapted_positions,
+    ball_similarity,
+    correspondence,
+    interval,
+    path_blocker,
+    restrictions,
+)
+from cbr.model import Case, Problem
+from cbr.retrieval import Candidate, Retrieval, finish, rank_key
+from field_sim.geometry import THRESHOLD
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Why a case is a candidate or not: the first failed test and the value that failed it."""
+
+    case_id: str
+    test: str  # "candidate", "ball", "robots", "cost" or "path"
+    detail: str
+
+
+class ReferenceRetriever:
+    def __init__(self, case_base: CaseBase) -> None:
+        self.case_base = case_base
+
+    def is_candidate(self, problem: Problem, case: Case) -> Candidate | None:
+        """Algorithm 1: ball within scope, every robot within reach, ball path free."""
+        similarity = ball_similarity(problem.ball, case)
+        if not similarity > THRESHOLD:
+            return None
+        matching = correspondence(case, problem)
+        if matching is None:
+            return None
+        if path_blocker(case, problem) is not None:
+            return None
+        return Candidate(
+            case, similarity, matching.cost, restrictions(case, problem), interval(similarity)
+        )
+
+    def retrieve(self, problem: Problem) -> Retrieval:
+        """Algorithm 2: every case of the problem's defending goal, filtered, then ranked."""
+        candidates = []
+        for case in self.case_base.for_goal(problem.defending_goal):
+            candidate = self.is_candidate(problem, case)
+            if candidate is not None:
+                candidates.append(candidate)
+        return finish(problem, sorted(candidates, key=rank_key))
+
+    def explain(self, problem: Problem) -> list[Verdict]:
+        return [_verdict(problem, c) for c in self.case_base.for_goal(problem.defending_goal)]
+
+
+def _verdict(problem: Problem, case: Case) -> Verdict:
+    similarity = ball_similarity(problem.ball, case)
+    if not similarity > THRESHOLD:
+        return Verdict(case.id, "ball", f"ball similarity {similarity:.3f} <= {THRESHOLD}")
+    if case.teammates > len(problem.team):
+        return Verdict(
+            case.id, "robots", f"case needs {case.teammates} robots, team has {len(problem.team)}"
+        )
+    matching = correspondence(case, problem)
+    if matching is None:
+        worst = max(
+            min(math.dist(pos, target) for _, pos in problem.team)
+            for target in adapted_positions(case, problem.ball)
+        )
+        return Verdict(
+            case.id,
+            "cost",
+            f"no matching with every robot within {COST_THRESHOLD:.0f} mm "
+            f"(the farthest adapted position is {worst:.0f} mm from its nearest robot)",
+        )
+    blocker = path_blocker(case, problem)
+    if blocker is not None:
+        ox, oy = blocker.opponent
+        return Verdict(
+            case.id,
+            "path",
+            f"opponent at ({ox:.0f}, {oy:.0f}) on ball-path segment {blocker.segment} "
+            f"(membership {blocker.membership:.3f} > {THRESHOLD})",
+        )
+    return Verdict(
+        case.id,
+        "candidate",
+        f"similarity {similarity:.3f}, cost {matching.cost:.0f}, "
+        f"restrictions {restrictions(case, problem)}",
+    )
