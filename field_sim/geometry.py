@@ -164,3 +164,6 @@ def wrap_angle(theta: float) -> float:
     """Angle in (-pi, pi]."""
     wrapped = math.remainder(theta, 2.0 * math.pi)
     return math.pi if wrapped == -math.pi else wrapped
+
+
+BALL_DECELERATION: Final = 800.0  # mm/s², the carpet's rolling friction (field_sim kicks)

@@ -1,0 +1,106 @@
+"""The robot's walking engine: speed limits, the go-to controller and command checking.
+
+Rates are in the robot's body frame: vx forward, vy to the left, omega counter-clockwise.
+The translational limit is an ellipse (300 mm/s forward, 200 sideways) so that walking
+diagonally is not faster than walking straight; holding the ball shrinks it to a 200 mm/s
+circle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import get_args
+
+from bus.messages import MotorAction, MotorCommand
+from field_sim import geometry
+
+MOTOR_ACTIONS: frozenset[str] = frozenset(get_args(MotorAction))
+
+# Go-to gains (per second): low enough to be stable at the 10 Hz control rate.
+GOTO_POSITION_GAIN = 2.0
+GOTO_HEADING_GAIN = 3.0
+# Farther than this from its target a robot faces where it walks (it walks fastest forward)
+# and turns to the target heading only on arrival.
+GOTO_FACING_DISTANCE = 400.0
+
+
+@dataclass(frozen=True)
+class BodyRates:
+    """Walking rates in the body frame."""
+
+    vx: float = 0.0
+    vy: float = 0.0
+    omega: float = 0.0
+
+
+STANDING = BodyRates()
+
+
+def clip_rates(vx: float, vy: float, omega: float, *, holding_ball: bool) -> BodyRates:
+    """The commanded rates scaled into the robot's limits, direction kept."""
+    if holding_ball:
+        limit_x = min(geometry.MAX_FORWARD_SPEED, geometry.MAX_SPEED_WITH_BALL)
+        limit_y = min(geometry.MAX_SIDE_SPEED, geometry.MAX_SPEED_WITH_BALL)
+    else:
+        limit_x, limit_y = geometry.MAX_FORWARD_SPEED, geometry.MAX_SIDE_SPEED
+    excess = math.hypot(vx / limit_x, vy / limit_y)
+    if excess > 1.0:
+        vx, vy = vx / excess, vy / excess
+    turn = min(max(omega, -geometry.MAX_TURN_RATE), geometry.MAX_TURN_RATE)
+    return BodyRates(vx, vy, turn)
+
+
+def goto_rates(
+    pose: tuple[float, float, float],
+    target: tuple[float, float, float],
+    *,
+    holding_ball: bool,
+) -> BodyRates:
+    """A proportional step towards the global `target` pose, within the limits."""
+    x, y, theta = pose
+    tx, ty, ttheta = target
+    ex, ey = tx - x, ty - y
+    cos_t, sin_t = math.cos(theta), math.sin(theta)
+    forward = cos_t * ex + sin_t * ey
+    left = -sin_t * ex + cos_t * ey
+    far = math.hypot(ex, ey) > GOTO_FACING_DISTANCE
+    heading = math.atan2(ey, ex) if far else ttheta
+    turn = geometry.wrap_angle(heading - theta)
+    return clip_rates(
+        GOTO_POSITION_GAIN * forward,
+        GOTO_POSITION_GAIN * left,
+        GOTO_HEADING_GAIN * turn,
+        holding_ball=holding_ball,
+    )
+
+
+def command_problem(command: MotorCommand) -> str | None:
+    """Why the world cannot execute `command`, in a few words; None when it can."""
+    if command.action not in MOTOR_ACTIONS:
+        actions = ", ".join(sorted(MOTOR_ACTIONS))
+        return f"unknown action {command.action!r} (expected one of {actions})"
+    for field in ("vx", "vy", "omega"):
+        value = getattr(command, field)
+        if not _is_finite_number(value):
+            return f"{field} must be a finite number, got {value!r}"
+    if command.action == "goto":
+        target = command.target
+        if (
+            not isinstance(target, tuple | list)
+            or len(target) != 3
+            or not all(_is_finite_number(v) for v in target)
+        ):
+            return f"goto needs a target (x, y, theta) of finite numbers, got {target!r}"
+    if command.action == "kick":
+        if command.kick not in geometry.KICKS:
+            kinds = ", ".join(geometry.KICK_TYPES)
+            return f"unknown kick {command.kick!r} (expected one of {kinds})"
+        distance = command.kick_distance
+        if distance is not None and not _is_finite_number(distance):
+            return f"kick_distance must be a finite number, got {distance!r}"
+    return None
+
+
+def _is_finite_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)

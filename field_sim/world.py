@@ -1,0 +1,449 @@
+"""The simulated world: a deterministic, seeded core fed with motor commands (sans-I/O).
+
+`reset(scenario, seed)` rebuilds the field from nothing, so the same scenario, seed and
+commands give the same world bit for bit. `step(commands)` runs one control period: first
+the one-shot actions (grab, release, kick) in robot order, then ten physics substeps in
+which every robot walks at its clipped rates, the free ball slows on the carpet and the
+held ball rides at its holder's chest. Events come back in the order they happened.
+
+A robot with no command in a tick keeps doing what it did (walking at the same rates or
+going to the same target). Grab, release and kick are performed standing: after one of
+them the robot stands until it is told to move.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pymunk
+
+from bus.messages import (
+    MotorCommand,
+    Percept,
+    RobotReport,
+    ScenarioSpec,
+    SimEvent,
+    SimEventKind,
+    robot_name,
+)
+from field_sim import geometry
+from field_sim.bodies import COLLISION_BALL, COLLISION_ROBOT, PhysicalField, build_field
+from field_sim.errors import CommandError, FieldSimError
+from field_sim.events import ball_crossing
+from field_sim.kick_model import KickModel
+from field_sim.motion import STANDING, BodyRates, clip_rates, command_problem, goto_rates
+from field_sim.percepts import SIMULATOR_NAME, NoiseModel, true_percept
+from field_sim.scenarios import check_spec
+
+SUBSTEPS_PER_TICK = round(geometry.CONTROL_PERIOD / geometry.PHYSICS_SUBSTEP)
+GOALIE = robot_name("defend", 2)
+
+
+@dataclass(frozen=True)
+class BodyState:
+    """One body's exact pose and velocity (raw pymunk values: theta is not wrapped)."""
+
+    name: str
+    x: float
+    y: float
+    theta: float
+    vx: float
+    vy: float
+    omega: float
+
+
+@dataclass(frozen=True)
+class WorldSnapshot:
+    """Everything that moves, at the start of tick `tick`; equal snapshots mean equal worlds."""
+
+    tick: int
+    trial: int
+    ball: BodyState
+    robots: tuple[BodyState, ...]
+    holder: str | None
+    in_play: bool
+
+
+class _Robot:
+    """A robot's body and what its walking engine is currently doing."""
+
+    __slots__ = ("body", "name", "shape", "target", "team", "walk")
+
+    def __init__(self, name: str, body: pymunk.Body, shape: pymunk.Poly) -> None:
+        self.name = name
+        self.team = name.split("-", 1)[0]
+        self.body = body
+        self.shape = shape
+        # Raw commanded body rates; clipped each tick, since the limit depends on the ball.
+        self.walk = STANDING
+        self.target: tuple[float, float, float] | None = None
+
+    def stand(self) -> None:
+        self.walk = STANDING
+        self.target = None
+
+    def pose(self) -> tuple[float, float, float]:
+        x, y = self.body.position
+        return (x, y, geometry.wrap_angle(self.body.angle))
+
+    def hold_point(self) -> tuple[float, float]:
+        x, y = self.body.position
+        angle = self.body.angle
+        return (
+            x + geometry.HOLD_DISTANCE * math.cos(angle),
+            y + geometry.HOLD_DISTANCE * math.sin(angle),
+        )
+
+    def hold_point_velocity(self) -> tuple[float, float]:
+        vx, vy = self.body.velocity
+        omega = self.body.angular_velocity
+        angle = self.body.angle
+        rx = geometry.HOLD_DISTANCE * math.cos(angle)
+        ry = geometry.HOLD_DISTANCE * math.sin(angle)
+        return (vx - omega * ry, vy + omega * rx)
+
+
+class FieldSimulator:
+    """The true world of one match, one trial at a time."""
+
+    def __init__(
+        self,
+        *,
+        grab_failure_probability: float = geometry.GRAB_FAILURE_PROBABILITY,
+        noise: NoiseModel | None = None,
+        kick_model: KickModel | None = None,
+    ) -> None:
+        if not 0.0 <= grab_failure_probability <= 1.0:
+            raise FieldSimError(
+                f"grab_failure_probability must be in [0, 1], got {grab_failure_probability}"
+            )
+        self._grab_failure_probability = grab_failure_probability
+        self._noise = noise
+        self._kick_model = kick_model if kick_model is not None else KickModel()
+        self._scenario: ScenarioSpec | None = None
+        self._field: PhysicalField | None = None
+        self._robots: dict[str, _Robot] = {}
+        self._robot_order: tuple[_Robot, ...] = ()
+        self._names_by_shape: dict[pymunk.Shape, str] = {}
+        self._tick = 0
+        self._trial = 0
+        self._substeps = 0
+        self._holder: _Robot | None = None
+        self._in_play = False
+        self._last_ball = (0.0, 0.0)
+        self._events: list[SimEvent] = []
+        self._percepts: dict[str, Percept] = {}
+        self._kick_rng = np.random.default_rng(0)
+        self._grab_rng = np.random.default_rng(0)
+        self._noise_rngs: dict[str, np.random.Generator] = {}
+
+    # --- queries ---------------------------------------------------------------------
+
+    @property
+    def tick(self) -> int:
+        return self._tick
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the reset, at the start of the current tick."""
+        return self._tick * SUBSTEPS_PER_TICK * geometry.PHYSICS_SUBSTEP
+
+    @property
+    def trial(self) -> int:
+        return self._trial
+
+    @property
+    def robots(self) -> tuple[str, ...]:
+        return tuple(robot.name for robot in self._robot_order)
+
+    @property
+    def scenario(self) -> ScenarioSpec | None:
+        return self._scenario
+
+    @property
+    def holder(self) -> str | None:
+        """The robot holding the ball, if any."""
+        return None if self._holder is None else self._holder.name
+
+    @property
+    def in_play(self) -> bool:
+        """False from the first out or goal until the next reset (no events meanwhile)."""
+        return self._in_play
+
+    def percept(self, robot: str) -> Percept:
+        """`robot`'s view at the start of the current tick (the same object if asked again)."""
+        cached = self._percepts.get(robot)
+        if cached is not None:
+            return cached
+        me = self._robot(robot)
+        field = self._require_field()
+        bx, by = field.ball.position
+        bvx, bvy = field.ball.velocity
+        opponents = tuple(
+            RobotReport(other.name, *other.pose())
+            for other in self._robot_order
+            if other.team != me.team
+        )
+        view = true_percept(
+            robot=robot,
+            pose=me.pose(),
+            ball=(bx, by, bvx, bvy),
+            holding_ball=self._holder is me,
+            opponents=opponents,
+            tick=self._tick,
+            trial=self._trial,
+            time=self.time,
+            playing=self._in_play,
+        )
+        if self._noise is not None:
+            view = self._noise.perceive(view, self._noise_rngs[robot])
+        self._percepts[robot] = view
+        return view
+
+    def snapshot(self) -> WorldSnapshot:
+        field = self._require_field()
+        return WorldSnapshot(
+            tick=self._tick,
+            trial=self._trial,
+            ball=_body_state("ball", field.ball),
+            robots=tuple(_body_state(r.name, r.body) for r in self._robot_order),
+            holder=self.holder,
+            in_play=self._in_play,
+        )
+
+    # --- commands --------------------------------------------------------------------
+
+    def reset(self, scenario: ScenarioSpec, seed: int, trial: int = 0) -> list[SimEvent]:
+        """Rebuild the world from (scenario, seed); returns the `reset` event."""
+        check_spec(scenario)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise FieldSimError(f"seed must be a non-negative integer, got {seed!r}")
+        field = build_field(scenario)
+        field.space.on_collision(COLLISION_BALL, COLLISION_ROBOT, begin=self._on_ball_contact)
+        kick_rng, grab_rng, noise_rng = np.random.default_rng(seed).spawn(3)
+        self._scenario = scenario
+        self._field = field
+        self._robot_order = tuple(_Robot(r.name, r.body, r.shape) for r in field.robots)
+        self._robots = {robot.name: robot for robot in self._robot_order}
+        self._names_by_shape = {robot.shape: robot.name for robot in self._robot_order}
+        self._kick_rng = kick_rng
+        self._grab_rng = grab_rng
+        # One stream per robot, so the order in which percepts are asked for does not matter.
+        streams = noise_rng.spawn(len(self._robot_order))
+        self._noise_rngs = {r.name: rng for r, rng in zip(self._robot_order, streams, strict=True)}
+        self._tick = 0
+        self._trial = trial
+        self._substeps = 0
+        self._holder = None
+        self._in_play = True
+        self._last_ball = scenario.ball
+        self._percepts = {}
+        self._events = []
+        self._emit("reset", x=scenario.ball[0], y=scenario.ball[1], detail=scenario.name)
+        return self._take_events()
+
+    def step(self, commands: Mapping[str, MotorCommand]) -> list[SimEvent]:
+        """Advance one control period; returns that tick's events in order."""
+        field = self._require_field()
+        for name, command in commands.items():
+            if name not in self._robots:
+                raise CommandError(f"command for unknown robot {name!r}")
+            problem = command_problem(command)
+            if problem is not None:
+                raise CommandError(f"command for {name}: {problem}")
+        self._percepts = {}
+        for robot in self._robot_order:
+            order = commands.get(robot.name)
+            if order is not None:
+                self._obey(robot, order)
+        rates = [self._rates(robot) for robot in self._robot_order]
+        space, ball = field.space, field.ball
+        dt = geometry.PHYSICS_SUBSTEP
+        for _ in range(SUBSTEPS_PER_TICK):
+            for robot, rate in zip(self._robot_order, rates, strict=True):
+                body = robot.body
+                angle = body.angle
+                cos_a, sin_a = math.cos(angle), math.sin(angle)
+                body.velocity = (
+                    cos_a * rate.vx - sin_a * rate.vy,
+                    sin_a * rate.vx + cos_a * rate.vy,
+                )
+                body.angular_velocity = rate.omega
+            if self._holder is None:
+                self._roll(ball)
+            space.step(dt)
+            self._substeps += 1
+            if self._holder is not None:
+                ball.position = self._holder.hold_point()
+                ball.velocity = self._holder.hold_point_velocity()
+            self._watch_lines(ball)
+        self._tick += 1
+        return self._take_events()
+
+    # --- internals -------------------------------------------------------------------
+
+    def _obey(self, robot: _Robot, command: MotorCommand) -> None:
+        action = command.action
+        if action == "walk":
+            robot.walk = BodyRates(command.vx, command.vy, command.omega)
+            robot.target = None
+        elif action == "goto" and command.target is not None:
+            tx, ty, ttheta = command.target
+            robot.walk = STANDING
+            robot.target = (float(tx), float(ty), float(ttheta))
+        elif action == "stop":
+            robot.stand()
+        elif action == "grab":
+            robot.stand()
+            self._grab(robot)
+        elif action == "release":
+            robot.stand()
+            if self._holder is robot:
+                self._let_go(robot)
+                ball = self._require_field().ball
+                self._emit("release", robot=robot.name, x=ball.position.x, y=ball.position.y)
+        elif action == "kick" and command.kick is not None:
+            robot.stand()
+            self._kick(robot, command.kick, command.kick_distance)
+
+    def _rates(self, robot: _Robot) -> BodyRates:
+        holding = self._holder is robot
+        if robot.target is not None:
+            return goto_rates(robot.pose(), robot.target, holding_ball=holding)
+        walk = robot.walk
+        return clip_rates(walk.vx, walk.vy, walk.omega, holding_ball=holding)
+
+    def _in_reach(self, robot: _Robot) -> bool:
+        hx, hy = robot.hold_point()
+        bx, by = self._require_field().ball.position
+        return math.hypot(bx - hx, by - hy) <= geometry.GRAB_REACH
+
+    def _grab(self, robot: _Robot) -> None:
+        if self._holder is robot:
+            return
+        field = self._require_field()
+        bx, by = field.ball.position
+        if not self._in_reach(robot):
+            self._emit("grab_failed", robot=robot.name, x=bx, y=by, detail="out of reach")
+            return
+        if self._grab_rng.random() < self._grab_failure_probability:
+            self._emit("grab_failed", robot=robot.name, x=bx, y=by, detail="slipped")
+            return
+        previous = self._holder
+        self._holder = robot
+        # A held ball rides at the chest and no longer bounces off anything; others can
+        # still touch it (and take it with a grab of their own).
+        field.ball_shape.sensor = True
+        field.ball.position = robot.hold_point()
+        field.ball.velocity = robot.hold_point_velocity()
+        detail = "" if previous is None else f"from {previous.name}"
+        self._emit("grab", robot=robot.name, x=bx, y=by, detail=detail)
+        if robot.name == GOALIE:
+            self._emit("goalie_touch", robot=robot.name, x=bx, y=by, detail="grab")
+
+    def _let_go(self, robot: _Robot) -> None:
+        field = self._require_field()
+        self._holder = None
+        field.ball_shape.sensor = False
+        field.ball.position = robot.hold_point()
+        field.ball.velocity = robot.hold_point_velocity()
+
+    def _kick(self, robot: _Robot, kind: str, kick_distance: float | None) -> None:
+        if self._holder is robot:
+            self._let_go(robot)
+        elif self._holder is not None or not self._in_reach(robot):
+            return  # nothing to kick: the robot swings its leg at the air
+        field = self._require_field()
+        launch = self._kick_model.launch(kind, robot.body.angle, kick_distance, self._kick_rng)
+        field.ball.velocity = (
+            launch.speed * math.cos(launch.direction),
+            launch.speed * math.sin(launch.direction),
+        )
+        bx, by = field.ball.position
+        self._emit("kick", robot=robot.name, x=bx, y=by, detail=kind)
+        if robot.name == GOALIE:
+            self._emit("goalie_touch", robot=robot.name, x=bx, y=by, detail="kick")
+
+    def _roll(self, ball: pymunk.Body) -> None:
+        vx, vy = ball.velocity
+        if vx == 0.0 and vy == 0.0:
+            return
+        speed = math.hypot(vx, vy)
+        scale = self._kick_model.slowed(speed) / speed
+        ball.velocity = (vx * scale, vy * scale)
+
+    def _watch_lines(self, ball: pymunk.Body) -> None:
+        position = (ball.position.x, ball.position.y)
+        if self._in_play:
+            crossing = ball_crossing(self._last_ball, position)
+            if crossing is not None:
+                self._emit(crossing.kind, x=crossing.x, y=crossing.y, goal=crossing.goal)
+                self._in_play = False
+        self._last_ball = position
+
+    def _on_ball_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        name = next(
+            (self._names_by_shape[s] for s in arbiter.shapes if s in self._names_by_shape), None
+        )
+        if name is None or (self._holder is not None and self._holder.name == name):
+            return
+        ball = self._require_field().ball
+        bx, by = ball.position
+        # The contact happens inside the substep being run, so it is stamped with its end.
+        time = (self._substeps + 1) * geometry.PHYSICS_SUBSTEP
+        self._emit("touch", robot=name, x=bx, y=by, at=time)
+        if name == GOALIE:
+            self._emit("goalie_touch", robot=name, x=bx, y=by, detail="touch", at=time)
+
+    def _emit(
+        self,
+        kind: SimEventKind,
+        *,
+        robot: str | None = None,
+        x: float = 0.0,
+        y: float = 0.0,
+        goal: str | None = None,
+        detail: str = "",
+        at: float | None = None,
+    ) -> None:
+        if not self._in_play and kind != "reset":
+            return
+        self._events.append(
+            SimEvent(
+                sender=SIMULATOR_NAME,
+                time=self._substeps * geometry.PHYSICS_SUBSTEP if at is None else at,
+                tick=self._tick,
+                trial=self._trial,
+                kind=kind,
+                robot=robot,
+                x=x,
+                y=y,
+                goal=goal,
+                detail=detail,
+            )
+        )
+
+    def _take_events(self) -> list[SimEvent]:
+        events, self._events = self._events, []
+        return events
+
+    def _robot(self, name: str) -> _Robot:
+        robot = self._robots.get(name)
+        if robot is None:
+            raise FieldSimError(f"no robot named {name!r} in this scenario")
+        return robot
+
+    def _require_field(self) -> PhysicalField:
+        if self._field is None:
+            raise FieldSimError("the world has not been reset to a scenario yet")
+        return self._field
+
+
+def _body_state(name: str, body: pymunk.Body) -> BodyState:
+    x, y = body.position
+    vx, vy = body.velocity
+    return BodyState(name, x, y, body.angle, vx, vy, body.angular_velocity)
