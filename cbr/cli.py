@@ -17,7 +17,9 @@ from cbr.retrieval import Retrieval
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="cases_command", required=True, parser_class=type(parser))
+    sub = parser.add_subparsers(
+        dest="cases_command", metavar="COMMAND", required=True, parser_class=type(parser)
+    )
     dump = sub.add_parser("dump", help="print the expanded case base as JSON")
     _case_files_option(dump)
     retrieve = sub.add_parser("retrieve", help="retrieve a case for each problem in FILE")

@@ -89,13 +89,27 @@ def _read_all(paths: Iterable[Path]) -> tuple[list[Case], list[str]]:
     return cases, errors
 
 
+def cases_from_text(text: str, name: str = "<text>") -> list[Case]:
+    """The cases of one file's worth of TOML `text`; CaseFileError naming `name` if invalid."""
+    cases, errors = _parse_text(text, name)
+    if errors:
+        raise CaseFileError(errors)
+    return cases
+
+
 def _read_file(path: Path) -> tuple[list[Case], list[str]]:
     try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
     except OSError as error:
         return [], [f"{path}: cannot read: {error.strerror or error}"]
     except UnicodeDecodeError:
         return [], [f"{path}: not UTF-8 text"]
+    return _parse_text(text, str(path))
+
+
+def _parse_text(text: str, path: str) -> tuple[list[Case], list[str]]:
+    try:
+        document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         return [], [f"{path}: invalid TOML: {error}"]
     unknown = sorted(set(document) - {"case"})

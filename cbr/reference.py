@@ -6,6 +6,7 @@ every case which test it failed and by how much (`explain`).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -74,15 +75,16 @@ def _verdict(problem: Problem, case: Case) -> Verdict:
         )
     matching = correspondence(case, problem)
     if matching is None:
-        worst = max(
-            min(math.dist(pos, target) for _, pos in problem.team)
-            for target in adapted_positions(case, problem.ball)
+        targets = adapted_positions(case, problem.ball)
+        best_worst_leg = min(
+            max(math.dist(problem.team[r][1], t) for r, t in zip(choice, targets, strict=True))
+            for choice in itertools.permutations(range(len(problem.team)), len(targets))
         )
         return Verdict(
             case.id,
             "cost",
             f"no matching with every robot within {COST_THRESHOLD:.0f} mm "
-            f"(the farthest adapted position is {worst:.0f} mm from its nearest robot)",
+            f"(the best leaves one {best_worst_leg:.0f} mm from its adapted position)",
         )
     blocker = path_blocker(case, problem)
     if blocker is not None:
