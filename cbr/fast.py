@@ -14,6 +14,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from functools import cache
+from typing import overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,7 +23,7 @@ from cbr.casebase import CaseBase
 from cbr.measures import COST_THRESHOLD, ENUMERATION_LIMIT, INTERVALS, correspondence
 from cbr.model import Case, Problem
 from cbr.reference import ReferenceRetriever
-from cbr.retrieval import Candidate, Retrieval, finish, rank_key
+from cbr.retrieval import Candidate, Retrieval, finish
 from field_sim.geometry import THRESHOLD
 
 Floats = NDArray[np.float64]
@@ -46,12 +47,7 @@ class FastRetriever:
         index = self._index[problem.defending_goal]
         similar, similarity = index.similar(problem)
         if len(similar) <= self.scalar_cutoff:
-            ranked = []
-            for i in similar:
-                candidate = self._reference.is_candidate(problem, index.cases[i])
-                if candidate is not None:
-                    ranked.append(candidate)
-            return finish(problem, sorted(ranked, key=rank_key))
+            return self._reference.rank(problem, (index.cases[i] for i in similar))
         return finish(problem, index.rank(problem, similar, similarity))
 
 
@@ -106,14 +102,15 @@ class _GoalIndex:
         keep = np.flatnonzero(sim > THRESHOLD)
         return keep + lo, sim[keep]
 
-    def rank(self, problem: Problem, idx: Ints, sim: Floats) -> list[Candidate]:
+    def rank(self, problem: Problem, idx: Ints, sim: Floats) -> RankedCandidates:
         ball = np.array(problem.ball)
         team = np.array([pos for _, pos in problem.team], dtype=float).reshape(-1, 2)
         cost = np.full(len(idx), np.inf)
         counts = self.robot_count[idx]
-        for m in np.unique(counts):
+        for m in range(1, self.robots.shape[1] + 1):
             rows = np.flatnonzero(counts == m)
-            cost[rows] = self._costs(idx[rows], int(m), ball, team, problem)
+            if len(rows):
+                cost[rows] = self._costs(idx[rows], m, ball, team, problem)
         ok = np.isfinite(cost)
         idx, sim, cost = idx[ok], sim[ok], cost[ok]
         if len(problem.opponents) and len(idx):
@@ -125,16 +122,9 @@ class _GoalIndex:
             restrictions = np.zeros(len(idx), dtype=np.int64)
         code = 3 - np.searchsorted(_INTERVAL_EDGES, sim, side="right")
         order = np.lexsort((self.id_rank[idx], cost, code, -self.robot_count[idx], -restrictions))
-        return [
-            Candidate(
-                self.cases[int(idx[k])],
-                float(sim[k]),
-                float(cost[k]),
-                int(restrictions[k]),
-                INTERVALS[int(code[k])],
-            )
-            for k in order
-        ]
+        return RankedCandidates(
+            self.cases, idx[order], sim[order], cost[order], restrictions[order], code[order]
+        )
 
     def _costs(self, idx: Ints, m: int, ball: Floats, team: Floats, problem: Problem) -> Floats:
         n = len(team)
@@ -177,6 +167,45 @@ class _GoalIndex:
         held = (g > THRESHOLD).any(axis=2) & self.region_valid[idx]
         result: Ints = held.sum(axis=1).astype(np.int64)
         return result
+
+
+class RankedCandidates(Sequence[Candidate]):
+    """Ranked candidates kept as arrays; a Candidate is built only when it is looked at,
+    because a big base can have thousands of candidates and callers mostly want the first."""
+
+    def __init__(
+        self,
+        cases: Sequence[Case],
+        idx: Ints,
+        sim: Floats,
+        cost: Floats,
+        restrictions: Ints,
+        code: Ints,
+    ) -> None:
+        self._cases, self._idx, self._sim, self._cost = cases, idx, sim, cost
+        self._restrictions, self._code = restrictions, code
+
+    def __len__(self) -> int:
+        return len(self._idx)
+
+    @overload
+    def __getitem__(self, k: int) -> Candidate: ...
+    @overload
+    def __getitem__(self, k: slice) -> list[Candidate]: ...
+    def __getitem__(self, k: int | slice) -> Candidate | list[Candidate]:
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        if k < 0:
+            k += len(self)
+        if not 0 <= k < len(self):
+            raise IndexError(k)
+        return Candidate(
+            self._cases[int(self._idx[k])],
+            float(self._sim[k]),
+            float(self._cost[k]),
+            int(self._restrictions[k]),
+            INTERVALS[int(self._code[k])],
+        )
 
 
 @cache

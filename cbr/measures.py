@@ -67,6 +67,9 @@ def correspondence(case: Case, problem: Problem) -> Correspondence | None:
     robots = problem.team
     if len(targets) > len(robots):
         return None
+    if len(targets) == 1:  # the common single-robot case, without the enumeration machinery
+        leg, robot = min((math.dist(pos, targets[0]), i) for i, (_, pos) in enumerate(robots))
+        return Correspondence(((robots[robot][0], 0),), leg) if leg <= COST_THRESHOLD else None
     distances = [[math.dist(pos, target) for _, pos in robots] for target in targets]
     if len(targets) <= ENUMERATION_LIMIT:
         best: tuple[int, ...] | None = None
@@ -115,9 +118,12 @@ class Blocker:
 
 def path_blocker(case: Case, problem: Problem) -> Blocker | None:
     """None if the ball path is free (§4.3.1): no opponent has µ > 0.367 on any segment."""
-    for index, segment in enumerate(anchored_path(case, problem.ball)):
+    bx, by = problem.ball
+    for index, segment in enumerate(case.ball_path):
         for opponent in problem.opponents:
-            mu = segment.membership(*opponent)
+            # The segment anchored at the problem's ball, seen from the opponent: the same
+            # as the ball-relative segment seen from the opponent's ball-relative position.
+            mu = segment.membership(opponent[0] - bx, opponent[1] - by)
             if mu > THRESHOLD:
                 return Blocker(index, opponent, mu)
     return None
@@ -128,7 +134,7 @@ def restrictions(case: Case, problem: Problem) -> int:
     count = 0
     for region in case.opponents:
         cx, cy = anchor(region.offset, problem.ball)
-        if any(
+        if problem.opponents and any(
             gaussian(ox - cx, oy - cy, *region.scope) > THRESHOLD for ox, oy in problem.opponents
         ):
             count += 1

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from cbr.casebase import CaseBase
 from cbr.measures import (
     COST_THRESHOLD,
+    Correspondence,
     adapted_positions,
     ball_similarity,
     correspondence,
@@ -40,6 +42,11 @@ class ReferenceRetriever:
 
     def is_candidate(self, problem: Problem, case: Case) -> Candidate | None:
         """Algorithm 1: ball within scope, every robot within reach, ball path free."""
+        found = self.evaluate(problem, case)
+        return found[0] if found else None
+
+    def evaluate(self, problem: Problem, case: Case) -> tuple[Candidate, Correspondence] | None:
+        """Algorithm 1, keeping the correspondence that the cost came from."""
         similarity = ball_similarity(problem.ball, case)
         if not similarity > THRESHOLD:
             return None
@@ -48,18 +55,24 @@ class ReferenceRetriever:
             return None
         if path_blocker(case, problem) is not None:
             return None
-        return Candidate(
+        candidate = Candidate(
             case, similarity, matching.cost, restrictions(case, problem), interval(similarity)
         )
+        return candidate, matching
 
     def retrieve(self, problem: Problem) -> Retrieval:
         """Algorithm 2: every case of the problem's defending goal, filtered, then ranked."""
+        return self.rank(problem, self.case_base.for_goal(problem.defending_goal))
+
+    def rank(self, problem: Problem, cases: Iterable[Case]) -> Retrieval:
         candidates = []
-        for case in self.case_base.for_goal(problem.defending_goal):
-            candidate = self.is_candidate(problem, case)
-            if candidate is not None:
-                candidates.append(candidate)
-        return finish(problem, sorted(candidates, key=rank_key))
+        matchings: dict[str, Correspondence] = {}
+        for case in cases:
+            found = self.evaluate(problem, case)
+            if found is not None:
+                candidates.append(found[0])
+                matchings[case.id] = found[1]
+        return finish(problem, sorted(candidates, key=rank_key), matchings)
 
     def explain(self, problem: Problem) -> list[Verdict]:
         return [_verdict(problem, c) for c in self.case_base.for_goal(problem.defending_goal)]

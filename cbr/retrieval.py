@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from cbr.measures import INTERVALS, adapted_positions, correspondence
+from cbr.measures import INTERVALS, Correspondence, adapted_positions, correspondence
 from cbr.model import Case, Problem, Vec
 
 
@@ -43,7 +44,7 @@ def rank_key(candidate: Candidate) -> tuple[int, int, int, float, str]:
 class Retrieval:
     """The ranked candidates; the first is the retrieved case, played by `correspondence`."""
 
-    candidates: tuple[Candidate, ...]
+    candidates: Sequence[Candidate]
     correspondence: dict[str, int] = field(default_factory=dict)
     adapted: dict[str, Vec] = field(default_factory=dict)
 
@@ -52,16 +53,22 @@ class Retrieval:
         return self.candidates[0] if self.candidates else None
 
 
-def finish(problem: Problem, ranked: list[Candidate]) -> Retrieval:
-    """Attach the retrieved case's correspondence and adapted positions."""
+def finish(
+    problem: Problem,
+    ranked: Sequence[Candidate],
+    matchings: Mapping[str, Correspondence] | None = None,
+) -> Retrieval:
+    """Attach the retrieved case's correspondence (from `matchings` if already known) and
+    adapted positions."""
     if not ranked:
         return Retrieval(())
     best = ranked[0]
-    matching = correspondence(best.case, problem)
+    known = matchings.get(best.id) if matchings else None
+    matching = known or correspondence(best.case, problem)
     assert matching is not None, "a candidate always has a correspondence"
     roles = matching.as_dict()
     targets = adapted_positions(best.case, problem.ball)
-    return Retrieval(tuple(ranked), roles, {robot: targets[role] for robot, role in roles.items()})
+    return Retrieval(ranked, roles, {robot: targets[role] for robot, role in roles.items()})
 
 
 class Retriever(Protocol):

@@ -12,7 +12,7 @@ from cbr.fast import FastRetriever
 from cbr.model import Problem
 from cbr.reference import ReferenceRetriever
 from cbr.retrieval import Retrieval
-from tests.cbr.synthetic import random_cases, random_problem
+from cbr.synthetic import random_cases, random_problem
 
 
 def _assert_same(fast: Retrieval, reference: Retrieval) -> None:

@@ -1,4 +1,5 @@
-"""Random case bases and problems, shared by the engine property tests and the benchmark."""
+"""Random case bases and problems: for scaling experiments, the engine property tests and
+the retrieval benchmark. Seeded: the same generator state gives the same base."""
 
 from __future__ import annotations
 
