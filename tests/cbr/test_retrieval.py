@@ -113,7 +113,9 @@ def test_retrieval_gives_the_correspondence_and_adapted_positions(engine: Engine
 @pytest.mark.parametrize("engine", ENGINES, ids=ENGINE_IDS)
 def test_no_candidate_means_no_case(engine: Engine) -> None:
     result = engine(CaseBase([make_case()])).retrieve(Problem.of("yellow", (2000.0, 0.0), TEAM))
-    assert result.retrieved is None and list(result.candidates) == [] and result.correspondence == {}
+    assert (
+        result.retrieved is None and list(result.candidates) == [] and result.correspondence == {}
+    )
 
 
 @pytest.mark.parametrize("engine", ENGINES, ids=ENGINE_IDS)
