@@ -6,6 +6,13 @@ behind its end line with a post at each side of the mouth, so a ball can enter i
 
 The ball and the robots have infinite moments: the ball is a rolling point with no spin,
 and a robot turns only when its legs turn it, never because something bumped it.
+
+A robot walks the way pymunk's tank demo drives: a kinematic "legs" body moves at the
+commanded velocity and a pivot joint of bounded force drags the robot along with it. The
+solver then weighs the legs against walls, the ball and other robots, so a robot walking
+into a wall stops at it instead of sinking in (pymunk moves bodies before it solves
+contacts, so setting a robot's velocity directly every substep would overrule them). The
+price is one substep (10 ms) of lag between a new command and the body's velocity.
 """
 
 from __future__ import annotations
@@ -33,6 +40,9 @@ ROBOT_ELASTICITY = 0.5
 ROBOT_FRICTION = 0.5
 WALL_FRICTION = 0.5
 WALL_RADIUS = 1.0
+# The legs' grip: enough to change a robot's velocity by 1 m/s within one substep, so it
+# tracks its command at once but two robots walking into each other come to a standstill.
+LEG_FORCE = ROBOT_MASS * 1000.0 / geometry.PHYSICS_SUBSTEP
 
 Point = tuple[float, float]
 
@@ -65,6 +75,8 @@ class RobotBody:
     name: str
     body: pymunk.Body
     shape: pymunk.Poly
+    # Kinematic: its velocity is the commanded walk, in the field frame.
+    legs: pymunk.Body
 
 
 @dataclass(frozen=True)
@@ -103,8 +115,13 @@ def build_field(scenario: ScenarioSpec) -> PhysicalField:
         body.angle = pose.theta
         shape = pymunk.Poly.create_box(body, (geometry.ROBOT_LENGTH, geometry.ROBOT_WIDTH))
         _set_material(shape, ROBOT_ELASTICITY, ROBOT_FRICTION, COLLISION_ROBOT)
-        space.add(body, shape)
-        robots.append(RobotBody(pose.name, body, shape))
+        legs = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        legs.position = body.position
+        grip = pymunk.PivotJoint(legs, body, (0.0, 0.0), (0.0, 0.0))
+        grip.max_bias = 0.0  # a velocity constraint only: the legs never pull it back into place
+        grip.max_force = LEG_FORCE
+        space.add(body, shape, legs, grip)
+        robots.append(RobotBody(pose.name, body, shape, legs))
     return PhysicalField(space, ball, ball_shape, tuple(robots))
 
 

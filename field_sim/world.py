@@ -31,7 +31,13 @@ from bus.messages import (
     robot_name,
 )
 from field_sim import geometry
-from field_sim.bodies import COLLISION_BALL, COLLISION_ROBOT, PhysicalField, build_field
+from field_sim.bodies import (
+    COLLISION_BALL,
+    COLLISION_ROBOT,
+    PhysicalField,
+    RobotBody,
+    build_field,
+)
 from field_sim.errors import CommandError, FieldSimError
 from field_sim.events import ball_crossing
 from field_sim.kick_model import KickModel
@@ -71,13 +77,14 @@ class WorldSnapshot:
 class _Robot:
     """A robot's body and what its walking engine is currently doing."""
 
-    __slots__ = ("body", "name", "shape", "target", "team", "walk")
+    __slots__ = ("body", "legs", "name", "shape", "target", "team", "walk")
 
-    def __init__(self, name: str, body: pymunk.Body, shape: pymunk.Poly) -> None:
-        self.name = name
-        self.team = name.split("-", 1)[0]
-        self.body = body
-        self.shape = shape
+    def __init__(self, parts: RobotBody) -> None:
+        self.name = parts.name
+        self.team = parts.name.split("-", 1)[0]
+        self.body = parts.body
+        self.shape = parts.shape
+        self.legs = parts.legs
         # Raw commanded body rates; clipped each tick, since the limit depends on the ball.
         self.walk = STANDING
         self.target: tuple[float, float, float] | None = None
@@ -179,8 +186,8 @@ class FieldSimulator:
         cached = self._percepts.get(robot)
         if cached is not None:
             return cached
-        me = self._robot(robot)
         field = self._require_field()
+        me = self._robot(robot)
         bx, by = field.ball.position
         bvx, bvy = field.ball.velocity
         opponents = tuple(
@@ -227,7 +234,7 @@ class FieldSimulator:
         kick_rng, grab_rng, noise_rng = np.random.default_rng(seed).spawn(3)
         self._scenario = scenario
         self._field = field
-        self._robot_order = tuple(_Robot(r.name, r.body, r.shape) for r in field.robots)
+        self._robot_order = tuple(_Robot(parts) for parts in field.robots)
         self._robots = {robot.name: robot for robot in self._robot_order}
         self._names_by_shape = {robot.shape: robot.name for robot in self._robot_order}
         self._kick_rng = kick_rng
@@ -268,10 +275,11 @@ class FieldSimulator:
                 body = robot.body
                 angle = body.angle
                 cos_a, sin_a = math.cos(angle), math.sin(angle)
-                body.velocity = (
+                robot.legs.velocity = (
                     cos_a * rate.vx - sin_a * rate.vy,
                     sin_a * rate.vx + cos_a * rate.vy,
                 )
+                # Nothing else can turn a robot (infinite moment), so its turn rate is set.
                 body.angular_velocity = rate.omega
             if self._holder is None:
                 self._roll(ball)
