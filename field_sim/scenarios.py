@@ -155,9 +155,15 @@ def _finite(value: object) -> bool:
 
 
 def _type_name(value: object) -> str:
-    return {str: "a string", bool: "a boolean", list: "an array", dict: "a table"}.get(
-        type(value), type(value).__name__
-    )
+    names = {
+        str: "a string",
+        bool: "a boolean",
+        int: "an integer",
+        float: "a float",
+        list: "an array",
+        dict: "a table",
+    }
+    return names.get(type(value), f"a {type(value).__name__}")
 
 
 def _reason(error: Exception) -> str:

@@ -1,0 +1,105 @@
+"""The walking engine alone: the limits, the go-to controller and command checking."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import astuple
+
+import pytest
+
+from bus.messages import MotorCommand
+from field_sim.motion import BodyRates, clip_rates, command_problem, goto_rates
+
+
+@pytest.mark.parametrize(
+    ("rates", "holding", "expected"),
+    [
+        ((100.0, 50.0, 1.0), False, BodyRates(100.0, 50.0, 1.0)),
+        ((1000.0, 0.0, 0.0), False, BodyRates(300.0, 0.0, 0.0)),
+        ((0.0, -1000.0, 0.0), False, BodyRates(0.0, -200.0, 0.0)),
+        ((0.0, 0.0, -9.0), False, BodyRates(0.0, 0.0, -2.0)),
+        ((1000.0, 0.0, 0.0), True, BodyRates(200.0, 0.0, 0.0)),
+        ((0.0, 1000.0, 3.0), True, BodyRates(0.0, 200.0, 2.0)),
+        ((150.0, 0.0, 0.0), True, BodyRates(150.0, 0.0, 0.0)),
+    ],
+    ids=[
+        "within",
+        "forward",
+        "sideways",
+        "turn",
+        "forward-with-ball",
+        "sideways-with-ball",
+        "within-with-ball",
+    ],
+)
+def test_clip_rates(rates: tuple[float, float, float], holding: bool, expected: BodyRates) -> None:
+    assert astuple(clip_rates(*rates, holding_ball=holding)) == pytest.approx(astuple(expected))
+
+
+@pytest.mark.parametrize("holding", [False, True], ids=["free", "with-ball"])
+def test_clipping_keeps_the_direction_and_stays_inside_the_ellipse(holding: bool) -> None:
+    rates = clip_rates(900.0, 900.0, 0.0, holding_ball=holding)
+    limits = (200.0, 200.0) if holding else (300.0, 200.0)
+    assert math.hypot(rates.vx / limits[0], rates.vy / limits[1]) == pytest.approx(1.0)
+    assert rates.vx == pytest.approx(rates.vy)
+
+
+def test_goto_far_away_faces_where_it_walks() -> None:
+    rates = goto_rates((0.0, 0.0, 0.0), (0.0, 2000.0, 0.0), holding_ball=False)
+    assert rates.omega == 2.0  # turning left, towards the target, at the limit
+    assert (rates.vx, rates.vy) == pytest.approx((0.0, 200.0))
+
+
+def test_goto_close_by_turns_to_the_target_heading() -> None:
+    rates = goto_rates((0.0, 0.0, 0.0), (100.0, 0.0, -0.5), holding_ball=False)
+    assert astuple(rates) == pytest.approx((200.0, 0.0, -1.5))
+
+
+def test_goto_on_target_stands() -> None:
+    assert goto_rates((5.0, 6.0, 1.0), (5.0, 6.0, 1.0), holding_ball=True) == BodyRates()
+
+
+def test_goto_errors_are_taken_in_the_body_frame() -> None:
+    rates = goto_rates((0.0, 0.0, math.pi / 2), (0.0, 50.0, math.pi / 2), holding_ball=False)
+    assert astuple(rates) == pytest.approx((100.0, 0.0, 0.0), abs=1e-9)
+
+
+def cmd(action: str, **fields: object) -> MotorCommand:
+    return MotorCommand(sender="attack-1", time=0.0, tick=0, action=action, **fields)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        cmd("walk", vx=1.0, vy=-2, omega=0.5),
+        cmd("goto", target=(1.0, 2.0, 3.0)),
+        cmd("goto", target=[1, 2, 3]),
+        cmd("kick", kick="pass", kick_distance=1200.0),
+        cmd("kick", kick="left"),
+        cmd("grab"),
+        cmd("release"),
+        cmd("stop"),
+    ],
+    ids=["walk", "goto", "goto-list", "pass", "kick", "grab", "release", "stop"],
+)
+def test_good_commands_have_no_problem(command: MotorCommand) -> None:
+    assert command_problem(command) is None
+
+
+@pytest.mark.parametrize(
+    ("command", "problem"),
+    [
+        (cmd("fly"), "unknown action 'fly' (expected one of goto, grab, kick, release, stop, walk)"),
+        (cmd("walk", vy=True), "vy must be a finite number, got True"),
+        (cmd("walk", omega=-math.inf), "omega must be a finite number, got -inf"),
+        (cmd("goto", target=(1.0, math.nan, 0.0)),
+         "goto needs a target (x, y, theta) of finite numbers, got (1.0, nan, 0.0)"),
+        (cmd("goto", target="home"),
+         "goto needs a target (x, y, theta) of finite numbers, got 'home'"),
+        (cmd("kick", kick="pass", kick_distance="far"),
+         "kick_distance must be a finite number, got 'far'"),
+    ],
+    ids=["unknown-action", "bool-rate", "infinite-rate", "nan-target", "target-a-string", "distance-a-string"],
+)  # fmt: skip
+def test_bad_commands_say_what_is_wrong(command: MotorCommand, problem: str) -> None:
+    assert command_problem(command) == problem
