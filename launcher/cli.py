@@ -17,6 +17,7 @@ from typing import NoReturn
 COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("cases", "cbr.cli", "see, check and query the case base"),
     ("demo", "cbr.demo", "retrieve cases for a few sample problems and explain the choice"),
+    ("router", "bus.router", "run a Zenoh router for the local launcher"),
 )
 
 

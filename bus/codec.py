@@ -1,0 +1,384 @@
+"""The msgpack codec of every `bus.messages` class.
+
+Wire format: a msgpack map `{"v": SCHEMA_VERSION, "type": <Message.TYPE>, <field>: <value>}`;
+nested dataclasses are maps of their fields, tuples are arrays. Decoding validates every
+value against the dataclass's type hints (nested dataclasses, tuples, Literals, Optionals,
+int accepted where a float is expected) and raises `DecodeError` with a one-line reason
+that names the class and the field path, e.g. `Percept.ball.x: expected float, got str`.
+
+The validators are compiled once per class from its type hints, so decoding costs a dict
+walk and a few type checks. The registry of types is built from the subclasses of
+`Message`, so a message class added to `bus.messages` is on the wire without more code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from collections.abc import Callable, Mapping
+from typing import Any, Literal, get_args, get_origin, get_type_hints
+
+import msgpack
+
+from bus.errors import DecodeError, EncodeError
+from bus.messages import SCHEMA_VERSION, Message
+
+# (wire value, field path) -> python value; raises DecodeError.
+_Validator = Callable[[Any, str], Any]
+# python value -> msgpack-ready value.
+_Encoder = Callable[[Any], Any]
+
+
+def _identity(value: Any) -> Any:
+    return value
+
+
+def _type_name(value: object) -> str:
+    return "None" if value is None else type(value).__name__
+
+
+def _describe(hint: Any) -> str:
+    """A hint as a reader writes it: `float`, `tuple[float, float] | None`, `RobotReport`."""
+    origin = get_origin(hint)
+    if hint is type(None):
+        return "None"
+    if isinstance(hint, type) and origin is None:
+        return hint.__name__
+    if origin is Literal:
+        return "one of " + ", ".join(repr(arg) for arg in get_args(hint))
+    if origin in (types.UnionType, typing.Union):
+        return " | ".join(_describe(arg) for arg in get_args(hint))
+    args = get_args(hint)
+    inner = ", ".join("..." if arg is Ellipsis else _describe(arg) for arg in args)
+    return f"{getattr(origin, '__name__', str(origin))}[{inner}]"
+
+
+# --- decoding ---------------------------------------------------------------------------
+
+
+def _wrong(path: str, hint: Any, value: object) -> DecodeError:
+    return DecodeError("wrong_type", f"{path}: expected {_describe(hint)}, got {_type_name(value)}")
+
+
+def _exact(kind: type) -> _Validator:
+    # `type(x) is kind` so that a bool is not an int and an int is not a bool.
+    def validate(value: Any, path: str) -> Any:
+        if type(value) is kind:
+            return value
+        raise _wrong(path, kind, value)
+
+    return validate
+
+
+def _float(value: Any, path: str) -> Any:
+    kind = type(value)
+    if kind is float:
+        return value
+    if kind is int:
+        return float(value)
+    raise _wrong(path, float, value)
+
+
+def _literal(hint: Any) -> _Validator:
+    allowed = get_args(hint)
+    allowed_set = frozenset((type(arg), arg) for arg in allowed)
+
+    def validate(value: Any, path: str) -> Any:
+        if (type(value), value) in allowed_set:
+            return value
+        if type(value) not in {type(arg) for arg in allowed}:
+            raise _wrong(path, hint, value)
+        raise DecodeError("bad_value", f"{path}: {value!r} is not {_describe(hint)}")
+
+    return validate
+
+
+def _optional(hint: Any, inner: _Validator) -> _Validator:
+    def validate(value: Any, path: str) -> Any:
+        if value is None:
+            return None
+        try:
+            return inner(value, path)
+        except DecodeError as error:
+            # Name the whole type when the value itself has the wrong type, not a part of it.
+            if error.reason == "wrong_type" and str(error).startswith(f"{path}: "):
+                raise _wrong(path, hint, value) from None
+            raise
+
+    return validate
+
+
+def _variadic_tuple(hint: Any, item: _Validator) -> _Validator:
+    def validate(value: Any, path: str) -> Any:
+        if type(value) is not tuple:
+            raise _wrong(path, hint, value)
+        return tuple([item(element, f"{path}[{index}]") for index, element in enumerate(value)])
+
+    return validate
+
+
+def _fixed_tuple(hint: Any, items: tuple[_Validator, ...]) -> _Validator:
+    size = len(items)
+
+    def validate(value: Any, path: str) -> Any:
+        if type(value) is not tuple:
+            raise _wrong(path, hint, value)
+        if len(value) != size:
+            raise DecodeError("bad_value", f"{path}: expected {size} items, got {len(value)}")
+        return tuple([items[i](element, f"{path}[{i}]") for i, element in enumerate(value)])
+
+    return validate
+
+
+def _str_dict(hint: Any, item: _Validator) -> _Validator:
+    def validate(value: Any, path: str) -> Any:
+        if type(value) is not dict:
+            raise _wrong(path, hint, value)
+        out = {}
+        for key, element in value.items():
+            if type(key) is not str:
+                raise DecodeError("wrong_type", f"{path}: key {key!r} is not a string")
+            out[key] = item(element, f"{path}[{key!r}]")
+        return out
+
+    return validate
+
+
+def _plan(cls: type) -> tuple[dict[str, _Validator], tuple[str, ...]]:
+    """The validator of each init field of `cls`, and the fields without a default."""
+    hints = get_type_hints(cls)
+    fields = [f for f in dataclasses.fields(cls) if f.init]
+    checks = {f.name: _validator(hints[f.name]) for f in fields}
+    required = tuple(
+        f.name
+        for f in fields
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    )
+    return checks, required
+
+
+def _record(cls: type) -> _Validator:
+    """Validate a map of `cls`'s fields and build the frozen dataclass."""
+    checks, required = _plan(cls)
+
+    def validate(value: Any, path: str) -> Any:
+        if type(value) is not dict:
+            raise _wrong(path, cls, value)
+        return _build(cls, checks, required, value, path, skip=frozenset())
+
+    return validate
+
+
+def _build(
+    cls: type,
+    checks: Mapping[str, _Validator],
+    required: tuple[str, ...],
+    value: dict[Any, Any],
+    path: str,
+    skip: frozenset[str],
+) -> Any:
+    kwargs: dict[str, Any] = {}
+    for name, raw in value.items():
+        if name in skip:
+            continue
+        check = checks.get(name)
+        if check is None:
+            raise DecodeError("unknown_field", f"{path}: unknown field {name!r}")
+        kwargs[name] = check(raw, f"{path}.{name}")
+    for name in required:
+        if name not in kwargs:
+            raise DecodeError("missing_field", f"{path}: missing field {name!r}")
+    return cls(**kwargs)
+
+
+def _validator(hint: Any) -> _Validator:
+    origin = get_origin(hint)
+    args = get_args(hint)
+    if hint is float:
+        return _float
+    if hint in (int, str, bool, bytes):
+        return _exact(hint)
+    if origin is Literal:
+        return _literal(hint)
+    if origin in (types.UnionType, typing.Union):
+        others = [arg for arg in args if arg is not type(None)]
+        if len(others) == 1 and len(args) == 2:
+            return _optional(hint, _validator(others[0]))
+    if origin is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            return _variadic_tuple(hint, _validator(args[0]))
+        return _fixed_tuple(hint, tuple(_validator(arg) for arg in args))
+    if origin is dict and args and args[0] is str:
+        return _str_dict(hint, _validator(args[1]))
+    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
+        return _record(hint)
+    raise TypeError(f"the codec cannot carry fields of type {_describe(hint)}")
+
+
+# --- encoding ---------------------------------------------------------------------------
+
+
+def _encoder(hint: Any) -> _Encoder | None:
+    """How to make a value msgpack-ready, or None when msgpack takes it as it is."""
+    origin = get_origin(hint)
+    args = get_args(hint)
+    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
+        return _record_encoder(hint)
+    if origin in (types.UnionType, typing.Union):
+        inner = [_encoder(arg) for arg in args if arg is not type(None)]
+        if len(inner) == 1 and inner[0] is not None:
+            return _optional_encoder(inner[0])
+        return None
+    if origin is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            item = _encoder(args[0])
+            return None if item is None else _array_encoder(item)
+        items = [_encoder(arg) or _identity for arg in args]
+        if all(item is _identity for item in items):
+            return None
+        return _fixed_array_encoder(tuple(items))
+    if origin is dict and len(args) == 2:
+        item = _encoder(args[1])
+        return None if item is None else _map_encoder(item)
+    return None
+
+
+def _optional_encoder(inner: _Encoder) -> _Encoder:
+    return lambda value: None if value is None else inner(value)
+
+
+def _array_encoder(item: _Encoder) -> _Encoder:
+    return lambda value: [item(element) for element in value]
+
+
+def _fixed_array_encoder(items: tuple[_Encoder, ...]) -> _Encoder:
+    return lambda value: [item(element) for item, element in zip(items, value, strict=True)]
+
+
+def _map_encoder(item: _Encoder) -> _Encoder:
+    return lambda value: {key: item(element) for key, element in value.items()}
+
+
+def _record_encoder(cls: type) -> _Encoder:
+    hints = get_type_hints(cls)
+    plan = [(f.name, _encoder(hints[f.name])) for f in dataclasses.fields(cls)]
+
+    def encode(value: Any) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for name, convert in plan:
+            field_value = getattr(value, name)
+            out[name] = field_value if convert is None else convert(field_value)
+        return out
+
+    return encode
+
+
+# --- the registry and the public API ----------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class _Codec:
+    cls: type[Message]
+    encode: _Encoder
+    checks: Mapping[str, _Validator]
+    required: tuple[str, ...]
+
+
+_BY_TYPE: dict[str, _Codec] = {}
+_BY_CLASS: dict[type[Message], _Codec] = {}
+_ENVELOPE = frozenset({"v", "type"})
+
+
+def _subclasses(cls: type[Message]) -> list[type[Message]]:
+    found: list[type[Message]] = []
+    for sub in cls.__subclasses__():
+        found.append(sub)
+        found.extend(_subclasses(sub))
+    return found
+
+
+def _refresh() -> None:
+    """(Re)build the registry from the subclasses of Message; cheap when nothing changed."""
+    for cls in _subclasses(Message):
+        if cls in _BY_CLASS or not cls.TYPE:
+            continue
+        if cls.TYPE in _BY_TYPE:
+            other = _BY_TYPE[cls.TYPE].cls.__name__
+            raise TypeError(f"{cls.__name__} and {other} both use wire type {cls.TYPE!r}")
+        checks, required = _plan(cls)
+        codec = _Codec(cls=cls, encode=_record_encoder(cls), checks=checks, required=required)
+        _BY_CLASS[cls] = codec
+        _BY_TYPE[cls.TYPE] = codec
+
+
+def message_types() -> Mapping[str, type[Message]]:
+    """Every message class on the wire, by its TYPE."""
+    _refresh()
+    return {name: codec.cls for name, codec in _BY_TYPE.items()}
+
+
+def encode(message: Message) -> bytes:
+    """The wire bytes of `message`; EncodeError if a value is not one msgpack can carry."""
+    codec = _BY_CLASS.get(type(message))
+    if codec is None:
+        _refresh()
+        codec = _BY_CLASS.get(type(message))
+        if codec is None:
+            raise EncodeError(f"{type(message).__name__} is not a registered message class")
+    body = codec.encode(message)
+    body["v"] = SCHEMA_VERSION
+    body["type"] = codec.cls.TYPE
+    try:
+        return msgpack.packb(body, use_bin_type=True)  # type: ignore[no-any-return]
+    except (TypeError, ValueError, OverflowError) as error:
+        raise EncodeError(f"cannot encode {type(message).__name__}: {error}") from None
+
+
+def _unpack(data: bytes | bytearray | memoryview) -> Any:
+    try:
+        return msgpack.unpackb(data, raw=False, use_list=False, strict_map_key=True)
+    except msgpack.ExtraData:
+        raise DecodeError("not_msgpack", "not msgpack: extra bytes after the message") from None
+    except msgpack.FormatError:
+        raise DecodeError("not_msgpack", "not msgpack: invalid format byte") from None
+    except UnicodeDecodeError:
+        raise DecodeError("not_msgpack", "not msgpack: a string is not valid UTF-8") from None
+    except ValueError as error:
+        if "incomplete input" in str(error):
+            raise DecodeError("not_msgpack", "not msgpack: truncated data") from None
+        if "map key" in str(error):
+            raise DecodeError("not_a_map", "a map key is not a string") from None
+        raise DecodeError("not_msgpack", f"not msgpack: {error}") from None
+    except Exception as error:  # a third-party parser fed garbage: never let it escape
+        raise DecodeError("not_msgpack", f"not msgpack: {error}") from None
+
+
+def decode(data: bytes | bytearray | memoryview) -> Message:
+    """The message in `data`; DecodeError (with a one-line reason) for anything else."""
+    body = _unpack(data)
+    if type(body) is not dict:
+        raise DecodeError("not_a_map", f"not a map but {_type_name(body)}")
+    version = body.get("v")
+    if version != SCHEMA_VERSION or type(version) is not int:
+        if "v" not in body:
+            raise DecodeError("schema_version", "missing schema version 'v'")
+        raise DecodeError(
+            "schema_version", f"schema version {version!r}, expected {SCHEMA_VERSION}"
+        )
+    kind = body.get("type")
+    if kind is None:
+        raise DecodeError("unknown_type", "missing message type 'type'")
+    codec = _BY_TYPE.get(kind) if type(kind) is str else None
+    if codec is None:
+        _refresh()
+        codec = _BY_TYPE.get(kind) if type(kind) is str else None
+        if codec is None:
+            raise DecodeError("unknown_type", f"unknown message type {kind!r}")
+    message: Message = _build(
+        codec.cls, codec.checks, codec.required, body, codec.cls.__name__, _ENVELOPE
+    )
+    return message
+
+
+_refresh()

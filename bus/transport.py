@@ -1,0 +1,145 @@
+"""The `Transport` interface every process talks through, and what both implementations share.
+
+A transport publishes messages on concrete keys and delivers the messages matching a
+subscriber's key expression to its handler *on the asyncio loop*, already decoded and
+checked against the type the subscriber expects. Bytes that do not decode, or decode to
+another type, are dropped and counted in `stats` by key and reason (and logged once per
+subscription and reason): a garbage message never reaches a handler as an exception.
+
+Liveliness tokens say "this process is here": a token disappears when it is closed, when
+its transport closes, or when its process dies (Zenoh's lease), and liveliness subscribers
+hear `(key, alive)` for each change, with the tokens already present first (`history`).
+
+Implementations: `bus.memory.MemoryTransport` (in process, deterministic) and
+`bus.zenoh_transport.ZenohTransport` (the real one).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol, TypeVar
+
+from bus import codec
+from bus.errors import DecodeError
+from bus.messages import Message
+
+M = TypeVar("M", bound=Message)
+MessageHandler = Callable[[str, M], object]
+LivelinessHandler = Callable[[str, bool], object]
+
+log = logging.getLogger("bus")
+
+
+class Subscription(Protocol):
+    """A declared subscriber (of messages or of liveliness); close() stops delivery at once."""
+
+    @property
+    def key_expr(self) -> str: ...
+
+    def close(self) -> None: ...
+
+
+class LivelinessToken(Protocol):
+    """A declared liveliness token; close() withdraws it."""
+
+    @property
+    def key(self) -> str: ...
+
+    def close(self) -> None: ...
+
+
+@dataclass
+class TransportStats:
+    """What a transport did: counts by concrete key, drops by (key, reason)."""
+
+    published: Counter[str] = field(default_factory=Counter)
+    delivered: Counter[str] = field(default_factory=Counter)
+    dropped: Counter[tuple[str, str]] = field(default_factory=Counter)
+
+    def dropped_total(self, reason: str | None = None) -> int:
+        return sum(n for (_, why), n in self.dropped.items() if reason is None or why == reason)
+
+
+class Transport(Protocol):
+    """The bus as one process sees it."""
+
+    stats: TransportStats
+
+    def publish(self, key: str, message: Message) -> None:
+        """Send `message` on the concrete `key`; never blocks on the network."""
+
+    def publish_raw(self, key: str, payload: bytes) -> None:
+        """Send bytes as they are (tests and fault injection send garbage with this)."""
+
+    def subscribe(self, key_expr: str, handler: MessageHandler[M], expect: type[M]) -> Subscription:
+        """Deliver each message on a key matching `key_expr` that is an `expect` to
+        `handler(key, message)` on the loop; anything else is dropped and counted."""
+
+    def declare_liveliness(self, key: str) -> LivelinessToken:
+        """Announce this process's presence on `key` until the token or transport closes."""
+
+    def subscribe_liveliness(
+        self, key_expr: str, on_change: LivelinessHandler, *, history: bool = True
+    ) -> Subscription:
+        """Call `on_change(key, alive)` on the loop for every token matching `key_expr` that
+        appears or disappears; with `history`, first for each token already present."""
+
+    def close(self) -> None:
+        """Withdraw every token and subscriber and release the connection; idempotent."""
+
+
+class Dispatcher:
+    """Decoding, type checking and drop accounting shared by the transports.
+
+    Runs on the loop: `deliver` is what an implementation calls with the raw bytes of a
+    sample that matched a subscription.
+    """
+
+    def __init__(self, stats: TransportStats) -> None:
+        self.stats = stats
+        self._logged: set[tuple[str, str]] = set()
+
+    def drop(self, key_expr: str, key: str, reason: str, detail: str, count: int = 1) -> None:
+        self.stats.dropped[(key, reason)] += count
+        if (key_expr, reason) not in self._logged:
+            self._logged.add((key_expr, reason))
+            log.warning("dropped a message on %s (%s): %s", key, reason, detail)
+
+    def deliver(
+        self,
+        key_expr: str,
+        key: str,
+        payload: bytes,
+        handler: MessageHandler[M],
+        expect: type[M],
+    ) -> None:
+        try:
+            message = codec.decode(payload)
+        except DecodeError as error:
+            self.drop(key_expr, key, error.reason, str(error))
+            return
+        if not isinstance(message, expect):
+            self.drop(
+                key_expr,
+                key,
+                "unexpected_type",
+                f"{type(message).__name__} where {expect.__name__} was expected",
+            )
+            return
+        self.stats.delivered[key] += 1
+        try:
+            handler(key, message)
+        except Exception:
+            # A bug in a handler must not stop the delivery of the messages queued after it.
+            self.stats.dropped[(key, "handler_error")] += 1
+            log.exception("the handler of %s failed on a %s", key_expr, type(message).__name__)
+
+    def notify(self, key_expr: str, key: str, alive: bool, on_change: LivelinessHandler) -> None:
+        try:
+            on_change(key, alive)
+        except Exception:
+            self.stats.dropped[(key, "handler_error")] += 1
+            log.exception("the liveliness handler of %s failed", key_expr)

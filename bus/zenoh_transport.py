@@ -1,0 +1,299 @@
+"""The Zenoh implementation of `bus.transport.Transport`.
+
+Every session is configured the same way: explicit endpoints, multicast scouting off (the
+processes of a match find each other through the router, not the LAN), and a 1 s lease so
+that a hung process's liveliness tokens vanish in about a second.
+
+Zenoh calls back on its own threads. A callback only copies the sample's key and bytes
+into a bounded inbox and, if the loop has not been woken yet, wakes it with
+`loop.call_soon_threadsafe`; decoding and handlers run on the asyncio loop. When the inbox
+is full the sample is dropped and counted (`queue_full`): a slow loop must never block
+Zenoh's threads, which would stall every session sharing the router link.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+import re
+import threading
+from collections import Counter, deque
+from collections.abc import Callable
+from typing import Any, Literal
+
+import zenoh
+
+from bus import codec, keys
+from bus.errors import TransportError
+from bus.messages import Message
+from bus.transport import Dispatcher, LivelinessHandler, M, MessageHandler, TransportStats
+
+Mode = Literal["client", "peer", "router"]
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+LEASE_MS = 1000
+DEFAULT_MAX_PENDING = 4096
+
+log = logging.getLogger("bus")
+
+_ENDPOINT = re.compile(r"^(tcp|udp|tls|quic|ws)/(\[[0-9a-fA-F:.]+\]|[^/:\[\]\s]+):(\d{1,5})$")
+_RUST_LOCATION = re.compile(r"\s+at\s+\S+\.rs:\d+\.?")
+
+
+def check_endpoint(endpoint: str) -> str:
+    """`endpoint` if it reads `<proto>/<host>:<port>`, else TransportError saying so."""
+    found = _ENDPOINT.match(endpoint)
+    if found is None or int(found.group(3)) > 65535:
+        raise TransportError(f"endpoint {endpoint!r} is not <proto>/<host>:<port>")
+    return endpoint
+
+
+def zenoh_reason(error: BaseException) -> str:
+    """A Zenoh error as one readable line, without the Rust source locations."""
+    text = _RUST_LOCATION.sub("", str(error)).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+def session_config(
+    mode: Mode,
+    *,
+    connect: tuple[str, ...] = (),
+    listen: tuple[str, ...] = (),
+    connect_timeout: float = 0.0,
+) -> zenoh.Config:
+    """The configuration every session of the project uses."""
+    config = zenoh.Config()
+    config.insert_json5("mode", json.dumps(mode))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("transport/link/tx/lease", str(LEASE_MS))
+    config.insert_json5("connect/endpoints", json.dumps([check_endpoint(e) for e in connect]))
+    config.insert_json5("listen/endpoints", json.dumps([check_endpoint(e) for e in listen]))
+    if connect_timeout > 0.0:
+        # Keep retrying until the router is up (compose starts services in any order).
+        config.insert_json5("connect/timeout_ms", str(int(connect_timeout * 1000)))
+        config.insert_json5(
+            "connect/retry", "{period_init_ms: 50, period_max_ms: 500, period_increase_factor: 2}"
+        )
+    return config
+
+
+def open_session(config: zenoh.Config, what: str) -> zenoh.Session:
+    try:
+        return zenoh.open(config)
+    except zenoh.ZError as error:
+        raise TransportError(f"{what}: {zenoh_reason(error)}") from None
+
+
+_Item = tuple[Callable[[str, Any], None], str, Any]
+
+
+class _Inbox:
+    """Samples handed from Zenoh's threads to the loop: bounded, never blocks the producer."""
+
+    def __init__(
+        self, loop: asyncio.AbstractEventLoop, capacity: int, dispatch: Dispatcher
+    ) -> None:
+        self._loop = loop
+        self._capacity = capacity
+        self._dispatch = dispatch
+        self._lock = threading.Lock()
+        self._items: deque[_Item] = deque()
+        self._overflow: Counter[str] = Counter()
+        self._scheduled = False
+        self.closed = False
+
+    def put(self, item: _Item) -> None:
+        """Called on a Zenoh thread."""
+        with self._lock:
+            if self.closed:
+                return
+            if len(self._items) >= self._capacity:
+                self._overflow[item[1]] += 1
+                return
+            self._items.append(item)
+            if self._scheduled:
+                return
+            self._scheduled = True
+        # A closed loop means there is nobody left to deliver to.
+        with contextlib.suppress(RuntimeError):
+            self._loop.call_soon_threadsafe(self._drain)
+
+    def _drain(self) -> None:
+        with self._lock:
+            items, self._items = self._items, deque()
+            overflow, self._overflow = self._overflow, Counter()
+            self._scheduled = False
+        for key, count in overflow.items():
+            detail = f"the inbox held {self._capacity} samples already"
+            self._dispatch.drop("inbox", key, "queue_full", detail, count)
+        for deliver, key, value in items:
+            deliver(key, value)
+
+
+class _Subscription:
+    def __init__(self, key_expr: str, undeclare: Callable[[], None]) -> None:
+        self.key_expr = key_expr
+        self.closed = False
+        self._undeclare = undeclare
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            # A ZError here means the session is already gone, and the subscriber with it.
+            with contextlib.suppress(zenoh.ZError):
+                self._undeclare()
+
+
+class _Token:
+    def __init__(self, key: str, undeclare: Callable[[], object]) -> None:
+        self.key = key
+        self.closed = False
+        self._undeclare = undeclare
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            with contextlib.suppress(zenoh.ZError):
+                self._undeclare()
+
+
+class ZenohTransport:
+    """One process's Zenoh session as a Transport. Open it with `ZenohTransport.open`."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        loop: asyncio.AbstractEventLoop,
+        *,
+        max_pending: int = DEFAULT_MAX_PENDING,
+        express: bool = True,
+    ) -> None:
+        self.session = session
+        self.stats = TransportStats()
+        self._dispatch = Dispatcher(self.stats)
+        self._inbox = _Inbox(loop, max_pending, self._dispatch)
+        self._express = express
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._owned: list[_Subscription | _Token] = []
+        self._closed = False
+
+    @classmethod
+    def open(
+        cls,
+        endpoint: str = DEFAULT_ENDPOINT,
+        mode: Literal["client", "peer"] = "client",
+        *,
+        loop: asyncio.AbstractEventLoop | None = None,
+        connect_timeout: float = 0.0,
+        max_pending: int = DEFAULT_MAX_PENDING,
+        express: bool = True,
+    ) -> ZenohTransport:
+        """Connect to the router at `endpoint` (retrying up to `connect_timeout` seconds).
+
+        Deliveries go to `loop` (default: the running loop). `express` sends each message at
+        once instead of batching it with the next ones: lower latency, which lockstep needs.
+        """
+        if loop is None:
+            loop = asyncio.get_running_loop()
+        config = session_config(mode, connect=(endpoint,), connect_timeout=connect_timeout)
+        session = open_session(config, f"cannot connect to the router at {endpoint}")
+        return cls(session, loop, max_pending=max_pending, express=express)
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def publish(self, key: str, message: Message) -> None:
+        self.publish_raw(key, codec.encode(message))
+
+    def publish_raw(self, key: str, payload: bytes) -> None:
+        if self._closed:
+            self.stats.dropped[(key, "closed")] += 1
+            return
+        publisher = self._publishers.get(key)
+        if publisher is None:
+            keys.check_key_expr(key, concrete=True)
+            publisher = self.session.declare_publisher(key, express=self._express)
+            self._publishers[key] = publisher
+        try:
+            publisher.put(payload)
+        except zenoh.ZError as error:
+            self._dispatch.drop(key, key, "publish_failed", zenoh_reason(error))
+            return
+        self.stats.published[key] += 1
+
+    def subscribe(
+        self, key_expr: str, handler: MessageHandler[M], expect: type[M]
+    ) -> _Subscription:
+        self._check_open()
+        keys.check_key_expr(key_expr)
+        dispatch = self._dispatch
+
+        def deliver(key: str, payload: bytes) -> None:
+            if not subscription.closed:
+                dispatch.deliver(key_expr, key, payload, handler, expect)
+
+        inbox = self._inbox
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            inbox.put((deliver, str(sample.key_expr), sample.payload.to_bytes()))
+
+        declared = self.session.declare_subscriber(key_expr, on_sample)
+        subscription = _Subscription(key_expr, declared.undeclare)
+        self._owned.append(subscription)
+        return subscription
+
+    def declare_liveliness(self, key: str) -> _Token:
+        self._check_open()
+        keys.check_key_expr(key, concrete=True)
+        token = _Token(key, self.session.liveliness().declare_token(key).undeclare)
+        self._owned.append(token)
+        return token
+
+    def subscribe_liveliness(
+        self, key_expr: str, on_change: LivelinessHandler, *, history: bool = True
+    ) -> _Subscription:
+        self._check_open()
+        keys.check_key_expr(key_expr)
+        dispatch = self._dispatch
+
+        def deliver(key: str, alive: bool) -> None:
+            if not subscription.closed:
+                dispatch.notify(key_expr, key, alive, on_change)
+
+        inbox = self._inbox
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            alive = sample.kind == zenoh.SampleKind.PUT
+            inbox.put((deliver, str(sample.key_expr), alive))
+
+        declared = self.session.liveliness().declare_subscriber(
+            key_expr, on_sample, history=history
+        )
+        subscription = _Subscription(key_expr, declared.undeclare)
+        self._owned.append(subscription)
+        return subscription
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._inbox.closed = True
+        for owned in reversed(self._owned):
+            owned.close()
+        self._owned.clear()
+        for publisher in self._publishers.values():
+            undeclare: Callable[[], object] = publisher.undeclare
+            with contextlib.suppress(zenoh.ZError):
+                undeclare()
+        self._publishers.clear()
+        close_session: Callable[[], object] = self.session.close
+        try:
+            close_session()
+        except zenoh.ZError as error:
+            log.warning("closing the Zenoh session: %s", zenoh_reason(error))
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise TransportError("the Zenoh transport is closed")
