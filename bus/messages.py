@@ -92,8 +92,17 @@ class Percept(Message):
 
 
 SimEventKind = Literal[
-    "touch", "kick", "grab", "grab_failed", "release", "out", "goal", "goalie_touch", "reset",
-    "start", "stop",
+    "touch",
+    "kick",
+    "grab",
+    "grab_failed",
+    "release",
+    "out",
+    "goal",
+    "goalie_touch",
+    "reset",
+    "start",
+    "stop",
 ]
 
 
@@ -159,3 +168,110 @@ class SimStatus(Message):
     playing: bool
     clock: str
     robots: tuple[str, ...] = field(default_factory=tuple)
+
+
+# --- team: beliefs and coordination (DESIGN.md §5) ----------------------------------------
+
+
+@dataclass(frozen=True)
+class Belief(Message):
+    """What a robot believes and intends, published at every control tick.
+
+    `robot` is the robot's name (`attack-1`); `ball.age` says how old its ball estimate is;
+    `backups` counts the reactive back-ups of this trial (paper Table 2).
+    """
+
+    TYPE: ClassVar[str] = "belief"
+    tick: int
+    trial: int
+    robot: str
+    pose: tuple[float, float, float]
+    ball: BallPercept
+    has_ball: bool
+    state: str
+    epoch: int
+    selector: str
+    case_id: str | None = None
+    backups: int = 0
+    incarnation: str = ""
+
+
+@dataclass(frozen=True)
+class CoordinationMessage(Message):
+    """Every coordination message carries its epoch: the pair (epoch, selector), ordered by
+    number then selector name, so two selectors that briefly disagree never share one."""
+
+    epoch: int
+    selector: str
+
+    @property
+    def fence(self) -> tuple[int, str]:
+        return (self.epoch, self.selector)
+
+
+@dataclass(frozen=True)
+class CoordinatorElected(CoordinationMessage):
+    """The selector (the lowest present id) names the coordinator of a new epoch."""
+
+    TYPE: ClassVar[str] = "elect"
+    coordinator: str
+
+
+@dataclass(frozen=True)
+class RoleAssignment:
+    robot: str
+    role: int
+    x: float
+    y: float
+
+
+@dataclass(frozen=True)
+class CaseAssigned(CoordinationMessage):
+    """The coordinator's retrieved case: who plays which role, where, anchored at `ball`."""
+
+    TYPE: ClassVar[str] = "case"
+    case_id: str
+    ball: tuple[float, float]
+    roles: tuple[RoleAssignment, ...]
+
+
+@dataclass(frozen=True)
+class Ready(CoordinationMessage):
+    """A robot of the case reached its adapted position (from the ball getter: execute)."""
+
+    TYPE: ClassVar[str] = "ready"
+    robot: str
+
+
+@dataclass(frozen=True)
+class PassMade(CoordinationMessage):
+    """The passer kicked the ball towards `receiver`, aimed at `target`."""
+
+    TYPE: ClassVar[str] = "pass"
+    passer: str
+    receiver: str
+    target: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class SequenceDone(CoordinationMessage):
+    """A robot finished its action sequence and waits for the others (WAIT_END)."""
+
+    TYPE: ClassVar[str] = "done"
+    robot: str
+
+
+@dataclass(frozen=True)
+class EpochEnded(CoordinationMessage):
+    """The coordinator heard every robot of the case finish: back to election."""
+
+    TYPE: ClassVar[str] = "epoch_end"
+
+
+@dataclass(frozen=True)
+class Abort(CoordinationMessage):
+    """A robot found the case no longer applicable: everyone back to election."""
+
+    TYPE: ClassVar[str] = "abort"
+    robot: str
+    reason: str

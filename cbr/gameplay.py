@@ -46,6 +46,13 @@ def derive_ball_path(
     robots: Sequence[Vec], actions: Sequence[Sequence[Action]], defending_goal: Goal
 ) -> tuple[Segment, ...]:
     """The ball path of a gameplay, ball-relative; raises GameplayError if it breaks a rule."""
+    return tuple(segment for segment, _ in derive_kicks(robots, actions, defending_goal))
+
+
+def derive_kicks(
+    robots: Sequence[Vec], actions: Sequence[Sequence[Action]], defending_goal: Goal
+) -> tuple[tuple[Segment, tuple[int, int]], ...]:
+    """Each trajectory of the ball path with the (role, action index) whose kick makes it."""
     starters = [i for i, seq in enumerate(actions) if seq and seq[0].name == "get_ball"]
     if not starters:
         raise GameplayError("role", "no robot's first action is get_ball")
@@ -60,7 +67,7 @@ def derive_ball_path(
     ball: Vec = (0.0, 0.0)
     holder: int | None = None
     passes_made: set[tuple[int, int]] = set()
-    path: list[Segment] = []
+    path: list[tuple[Segment, tuple[int, int]]] = []
 
     def where(role: int, index: int) -> str:
         return f"role[{role}].actions[{index}]"
@@ -93,7 +100,7 @@ def derive_ball_path(
                         kind = str(action.args[0])
                         direction = robot.heading + KICKS[kind].angle
                         segment = kick_segment(kind, ball, direction)
-                        path.append(segment)
+                        path.append((segment, (role, index)))
                         ball = _nominal_end(ball, direction, KICKS[kind].distance)
                         holder = None
                     elif name == "pass_ball":
@@ -107,7 +114,8 @@ def derive_ball_path(
                                 f"pass of {distance:.0f} mm is outside "
                                 f"[{PASS_MIN_DISTANCE:.0f}, {PASS_MAX_DISTANCE:.0f}]",
                             )
-                        path.append(kick_segment("pass", ball, math.atan2(dy, dx), distance))
+                        segment = kick_segment("pass", ball, math.atan2(dy, dx), distance)
+                        path.append((segment, (role, index)))
                         passes_made.add((role, receiver))
                         holder = None
                         robot.heading = math.atan2(dy, dx)

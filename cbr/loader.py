@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, cast
 
 from cbr.errors import CaseFileError
-from cbr.gameplay import GameplayError, derive_ball_path
+from cbr.gameplay import GameplayError, derive_kicks
 from cbr.model import ACTION_NAMES, Action, ActionName, ArgValue, Case, OpponentRegion, Vec
 from field_sim.geometry import (
     CARPET_HALF_X,
@@ -167,7 +167,7 @@ def _parse_case(table: dict[str, Any]) -> Case:
         raise _Invalid("description", f"expected a string, got {_type(description)}")
     goal_: Goal = goal
     try:
-        path = derive_ball_path(robots, actions, goal_)
+        kicks = derive_kicks(robots, actions, goal_)
     except GameplayError as error:
         raise _Invalid(error.field, error.message) from None
     return Case(
@@ -179,8 +179,9 @@ def _parse_case(table: dict[str, Any]) -> Case:
         robots=tuple(robots),
         actions=tuple(actions),
         opponents=tuple(opponents),
-        ball_path=path,
+        ball_path=tuple(segment for segment, _ in kicks),
         description=description,
+        kickers=tuple(kicker for _, kicker in kicks),
     )
 
 

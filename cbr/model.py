@@ -65,11 +65,20 @@ class Case:
     opponents: tuple[OpponentRegion, ...]
     ball_path: tuple[Segment, ...]
     description: str = ""
+    # For each ball_path segment, the (role, action index) of the kick or pass that makes it.
+    kickers: tuple[tuple[int, int], ...] = ()
 
     @property
     def teammates(self) -> int:
         """Number of robots in the solution (the paper's ranking criterion)."""
         return len(self.robots)
+
+    def segment_of(self, role: int, action_index: int) -> Segment | None:
+        """The trajectory that role's action (a kick or a pass) sends the ball along."""
+        for segment, kicker in zip(self.ball_path, self.kickers, strict=False):
+            if kicker == (role, action_index):
+                return segment
+        return None
 
     @property
     def getter_role(self) -> int:

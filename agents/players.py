@@ -1,0 +1,107 @@
+"""The brains without case-based reasoning: the reactive attacker, defender and goalie."""
+
+from __future__ import annotations
+
+from agents.brain import Tick
+from agents.opponents import RegionKeeper, defender, goalie
+from agents.reactive import Mate, ReactivePlayer
+from agents.skills import View
+from agents.team import TeamView
+from bus.messages import BallPercept, Belief, Message, Percept, Team
+from field_sim.geometry import Goal
+
+
+class ReactiveAttacker:
+    """A CMDash'06-style attacker (paper §6): possession announced in its belief."""
+
+    def __init__(self, name: str, defending: Goal = "yellow") -> None:
+        self.name = name
+        self.team: Team = "attack"
+        self.player = ReactivePlayer(defending)
+        self.mates = TeamView(name)
+        self._percept: Percept | None = None
+        self._trial: int | None = None
+
+    def on_percept(self, percept: Percept) -> Tick:
+        if percept.trial != self._trial:
+            self._trial = percept.trial
+            self.player.reset()
+            self.mates.reset()
+        self._percept = percept
+        view = View.of(percept)
+        if not percept.playing:
+            return Tick(view.command("stop"))
+        mates = [
+            Mate(b.robot, (b.pose[0], b.pose[1]), b.has_ball)
+            for b in self.mates.teammates(percept.time)
+        ]
+        opponents = [(o.x, o.y) for o in percept.opponents]
+        return Tick(self.player.act(view, mates, opponents))
+
+    def on_message(self, message: Message) -> list[Message]:
+        if isinstance(message, Belief) and self._percept is not None:
+            self.mates.on_belief(message, self._percept.time)
+        return []
+
+    def on_liveliness(self, robot: str, alive: bool) -> list[Message]:
+        self.mates.on_liveliness(robot, alive)
+        return []
+
+    def belief(self) -> Belief | None:
+        return _belief(self._percept, "REACTIVE", backups=self.player.backups)
+
+
+class Keeper:
+    """The defender or the goalie: a RegionKeeper in a robot's body."""
+
+    def __init__(self, name: str, role: str, defending: Goal = "cyan") -> None:
+        self.name = name
+        self.team: Team = "defend"
+        self.keeper: RegionKeeper = goalie(defending) if role == "goalie" else defender(defending)
+        self.role = role
+        self._percept: Percept | None = None
+
+    def on_percept(self, percept: Percept) -> Tick:
+        self._percept = percept
+        view = View.of(percept)
+        if not percept.playing:
+            return Tick(view.command("stop"))
+        return Tick(self.keeper.act(view))
+
+    def on_message(self, message: Message) -> list[Message]:
+        return []
+
+    def on_liveliness(self, robot: str, alive: bool) -> list[Message]:
+        return []
+
+    def belief(self) -> Belief | None:
+        return _belief(self._percept, self.role.upper())
+
+
+def _belief(
+    percept: Percept | None,
+    state: str,
+    *,
+    epoch: int = 0,
+    selector: str = "",
+    case_id: str | None = None,
+    backups: int = 0,
+) -> Belief | None:
+    if percept is None:
+        return None
+    b = percept.ball
+    return Belief(
+        sender=percept.robot,
+        time=percept.time,
+        tick=percept.tick,
+        trial=percept.trial,
+        robot=percept.robot,
+        pose=percept.pose,
+        ball=BallPercept(b.x, b.y, b.vx, b.vy, b.seen, b.age),
+        has_ball=percept.holding_ball,
+        state=state,
+        epoch=epoch,
+        selector=selector,
+        case_id=case_id,
+        backups=backups,
+    )

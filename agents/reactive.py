@@ -1,0 +1,120 @@
+"""The reactive attacker: CMDash'06 as the paper describes it (§6, §6.3.1).
+
+The robot with the ball says so (its belief's `has_ball`) and goes for the goal alone:
+it dodges an opponent within about 40 cm of the ball diagonally, kicks when it is in
+range of the goal and otherwise kicks up the field towards it. A robot whose teammate
+has the ball backs away from it; each back-up is counted (paper Table 2). Nobody plans a
+pass. The CBR team plays this too whenever it has no case.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from agents import skills
+from agents.skills import Point, View
+from bus.messages import MotorCommand
+from field_sim.geometry import Goal
+
+# Opponents farther from the ball than this are not considered at all.
+OPPONENT_RADIUS = 400.0
+# From this close to the goal the robot shoots.
+SHOOTING_RANGE = 2200.0
+DODGE_ANGLE = math.radians(45.0)
+DODGE_STEP = 450.0
+# A robot backing up keeps this far from the ball.
+BACK_UP_DISTANCE = 900.0
+
+
+@dataclass(frozen=True)
+class Mate:
+    """What the reactive player needs of a teammate."""
+
+    name: str
+    position: Point
+    has_ball: bool
+
+
+class ReactivePlayer:
+    def __init__(self, defending: Goal = "yellow") -> None:
+        self.defending = defending
+        self.backups = 0
+        self._backing = False
+        self._dodge: float | None = None
+
+    def reset(self) -> None:
+        self.backups = 0
+        self._backing = False
+        self._dodge = None
+
+    def act(
+        self,
+        view: View,
+        mates: Sequence[Mate],
+        opponents: Sequence[Point],
+        *,
+        teammate_busy: bool = False,
+    ) -> MotorCommand:
+        """`teammate_busy`: a teammate plays the ball (a CBR case), so keep out of its way."""
+        if view.holding:
+            self._backing = False
+            return self._attack(view, opponents)
+        self._dodge = None
+        holder = next((m for m in mates if m.has_ball), None)
+        if holder is not None or teammate_busy:
+            if not self._backing:
+                self._backing = True
+                self.backups += 1
+            return self._back_up(view, holder)
+        self._backing = False
+        return skills.get_ball(
+            view, skills.heading_to(view.ball, skills.goal_centre(self.defending))
+        )
+
+    def _back_up(self, view: View, holder: Mate | None) -> MotorCommand:
+        away_from = holder.position if holder is not None else view.ball
+        dx, dy = view.position[0] - away_from[0], view.position[1] - away_from[1]
+        distance = math.hypot(dx, dy)
+        if distance >= BACK_UP_DISTANCE:
+            return skills.stand(view)
+        if distance < 1.0:
+            dx, dy, distance = 0.0, 1.0, 1.0
+        target = skills.clamp_to_field(
+            (
+                away_from[0] + dx / distance * BACK_UP_DISTANCE,
+                away_from[1] + dy / distance * BACK_UP_DISTANCE,
+            )
+        )
+        return skills.go_to(view, target)
+
+    def _attack(self, view: View, opponents: Sequence[Point]) -> MotorCommand:
+        goal = skills.goal_centre(self.defending)
+        to_goal = skills.heading_to(view.ball, goal)
+        threat = self._threat(view, opponents, to_goal)
+        if threat is not None or self._dodge is not None:
+            if self._dodge is None and threat is not None:
+                # Dodge to the side the opponent is not on.
+                side = math.atan2(threat[1] - view.ball[1], threat[0] - view.ball[0]) - to_goal
+                self._dodge = to_goal - math.copysign(DODGE_ANGLE, math.sin(side))
+            heading = self._dodge if self._dodge is not None else to_goal
+            if threat is None:
+                self._dodge = None  # past the opponent: back to the goal
+            else:
+                target = (
+                    view.ball[0] + DODGE_STEP * math.cos(heading),
+                    view.ball[1] + DODGE_STEP * math.sin(heading),
+                )
+                return skills.go_to(view, skills.clamp_to_field(target, 200.0), heading)
+        return skills.aim_and_kick(view, "forward", to_goal)
+
+    def _threat(self, view: View, opponents: Sequence[Point], to_goal: float) -> Point | None:
+        """The nearest opponent within OPPONENT_RADIUS of the ball and ahead of it."""
+        near = [o for o in opponents if math.dist(o, view.ball) <= OPPONENT_RADIUS]
+        ahead = [
+            o
+            for o in near
+            if math.cos(math.atan2(o[1] - view.ball[1], o[0] - view.ball[0]) - to_goal) > 0.3
+        ]
+        return min(ahead, key=lambda o: math.dist(o, view.ball)) if ahead else None
