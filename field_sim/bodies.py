@@ -40,6 +40,9 @@ ROBOT_ELASTICITY = 0.5
 ROBOT_FRICTION = 0.5
 WALL_FRICTION = 0.5
 WALL_RADIUS = 1.0
+# A ball let go of (released or kicked) starts this far clear of the chest, so that leaving
+# the robot's hold is not mistaken for a new touch by the same robot.
+RELEASE_GAP = 1.0
 # The legs' grip: enough to change a robot's velocity by 1 m/s within one substep, so it
 # tracks its command at once but two robots walking into each other come to a standstill.
 LEG_FORCE = ROBOT_MASS * 1000.0 / geometry.PHYSICS_SUBSTEP
@@ -123,6 +126,17 @@ def build_field(scenario: ScenarioSpec) -> PhysicalField:
         space.add(body, shape, legs, grip)
         robots.append(RobotBody(pose.name, body, shape, legs))
     return PhysicalField(space, ball, ball_shape, tuple(robots))
+
+
+def held_ball_shape(robot: pymunk.Body) -> pymunk.Circle:
+    """The ball as part of the robot that holds it: at its chest, bumping into what it meets.
+
+    While held, the ball is a second shape of the holder's body, so a robot carrying it is
+    stopped by the ball meeting a wall, a post or another robot, just as by its own body.
+    """
+    shape = pymunk.Circle(robot, geometry.BALL_RADIUS, (geometry.HOLD_DISTANCE, 0.0))
+    _set_material(shape, BALL_ELASTICITY, 0.0, COLLISION_BALL)
+    return shape
 
 
 def _set_material(shape: pymunk.Shape, elasticity: float, friction: float, kind: int) -> None:

@@ -3,8 +3,9 @@
 `reset(scenario, seed)` rebuilds the field from nothing, so the same scenario, seed and
 commands give the same world bit for bit. `step(commands)` runs one control period: first
 the one-shot actions (grab, release, kick) in robot order, then ten physics substeps in
-which every robot walks at its clipped rates, the free ball slows on the carpet and the
-held ball rides at its holder's chest. Events come back in the order they happened.
+which every robot walks at its clipped rates, the free ball slows on the carpet and a
+held ball rides at its holder's chest (as part of the holder's body, see bodies.py).
+Events come back in the order they happened.
 
 A robot with no command in a tick keeps doing what it did (walking at the same rates or
 going to the same target). Grab, release and kick are performed standing: after one of
@@ -15,7 +16,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,84 +34,24 @@ from field_sim import geometry
 from field_sim.bodies import (
     COLLISION_BALL,
     COLLISION_ROBOT,
+    RELEASE_GAP,
     PhysicalField,
-    RobotBody,
     build_field,
+    held_ball_shape,
 )
 from field_sim.errors import CommandError, FieldSimError
 from field_sim.events import ball_crossing
 from field_sim.kick_model import KickModel
 from field_sim.motion import STANDING, BodyRates, clip_rates, command_problem, goto_rates
 from field_sim.percepts import SIMULATOR_NAME, NoiseModel, true_percept
+from field_sim.robots import SimRobot
 from field_sim.scenarios import check_spec
+from field_sim.snapshot import BodyState, WorldSnapshot, body_state
+
+__all__ = ["BodyState", "FieldSimulator", "WorldSnapshot"]
 
 SUBSTEPS_PER_TICK = round(geometry.CONTROL_PERIOD / geometry.PHYSICS_SUBSTEP)
 GOALIE = robot_name("defend", 2)
-
-
-@dataclass(frozen=True)
-class BodyState:
-    """One body's exact pose and velocity (raw pymunk values: theta is not wrapped)."""
-
-    name: str
-    x: float
-    y: float
-    theta: float
-    vx: float
-    vy: float
-    omega: float
-
-
-@dataclass(frozen=True)
-class WorldSnapshot:
-    """Everything that moves, at the start of tick `tick`; equal snapshots mean equal worlds."""
-
-    tick: int
-    trial: int
-    ball: BodyState
-    robots: tuple[BodyState, ...]
-    holder: str | None
-    in_play: bool
-
-
-class _Robot:
-    """A robot's body and what its walking engine is currently doing."""
-
-    __slots__ = ("body", "legs", "name", "shape", "target", "team", "walk")
-
-    def __init__(self, parts: RobotBody) -> None:
-        self.name = parts.name
-        self.team = parts.name.split("-", 1)[0]
-        self.body = parts.body
-        self.shape = parts.shape
-        self.legs = parts.legs
-        # Raw commanded body rates; clipped each tick, since the limit depends on the ball.
-        self.walk = STANDING
-        self.target: tuple[float, float, float] | None = None
-
-    def stand(self) -> None:
-        self.walk = STANDING
-        self.target = None
-
-    def pose(self) -> tuple[float, float, float]:
-        x, y = self.body.position
-        return (x, y, geometry.wrap_angle(self.body.angle))
-
-    def hold_point(self) -> tuple[float, float]:
-        x, y = self.body.position
-        angle = self.body.angle
-        return (
-            x + geometry.HOLD_DISTANCE * math.cos(angle),
-            y + geometry.HOLD_DISTANCE * math.sin(angle),
-        )
-
-    def hold_point_velocity(self) -> tuple[float, float]:
-        vx, vy = self.body.velocity
-        omega = self.body.angular_velocity
-        angle = self.body.angle
-        rx = geometry.HOLD_DISTANCE * math.cos(angle)
-        ry = geometry.HOLD_DISTANCE * math.sin(angle)
-        return (vx - omega * ry, vy + omega * rx)
 
 
 class FieldSimulator:
@@ -133,13 +73,15 @@ class FieldSimulator:
         self._kick_model = kick_model if kick_model is not None else KickModel()
         self._scenario: ScenarioSpec | None = None
         self._field: PhysicalField | None = None
-        self._robots: dict[str, _Robot] = {}
-        self._robot_order: tuple[_Robot, ...] = ()
+        self._robots: dict[str, SimRobot] = {}
+        self._robot_order: tuple[SimRobot, ...] = ()
         self._names_by_shape: dict[pymunk.Shape, str] = {}
         self._tick = 0
         self._trial = 0
         self._substeps = 0
-        self._holder: _Robot | None = None
+        self._holder: SimRobot | None = None
+        # While held, the ball is this shape on the holder's body (its own body is set aside).
+        self._held_shape: pymunk.Circle | None = None
         self._in_play = False
         self._last_ball = (0.0, 0.0)
         self._events: list[SimEvent] = []
@@ -216,8 +158,8 @@ class FieldSimulator:
         return WorldSnapshot(
             tick=self._tick,
             trial=self._trial,
-            ball=_body_state("ball", field.ball),
-            robots=tuple(_body_state(r.name, r.body) for r in self._robot_order),
+            ball=body_state("ball", field.ball),
+            robots=tuple(body_state(r.name, r.body) for r in self._robot_order),
             holder=self.holder,
             in_play=self._in_play,
         )
@@ -234,7 +176,7 @@ class FieldSimulator:
         kick_rng, grab_rng, noise_rng = np.random.default_rng(seed).spawn(3)
         self._scenario = scenario
         self._field = field
-        self._robot_order = tuple(_Robot(parts) for parts in field.robots)
+        self._robot_order = tuple(SimRobot(parts) for parts in field.robots)
         self._robots = {robot.name: robot for robot in self._robot_order}
         self._names_by_shape = {robot.shape: robot.name for robot in self._robot_order}
         self._kick_rng = kick_rng
@@ -246,6 +188,7 @@ class FieldSimulator:
         self._trial = trial
         self._substeps = 0
         self._holder = None
+        self._held_shape = None
         self._in_play = True
         self._last_ball = scenario.ball
         self._percepts = {}
@@ -267,34 +210,40 @@ class FieldSimulator:
             order = commands.get(robot.name)
             if order is not None:
                 self._obey(robot, order)
-        rates = [self._rates(robot) for robot in self._robot_order]
-        space, ball = field.space, field.ball
+        turning = []
+        for robot in self._robot_order:
+            rate = self._rates(robot)
+            # Nothing else can turn a robot (infinite moment): its turn rate holds all tick,
+            # and so does its walk in the field frame unless it turns.
+            robot.body.angular_velocity = rate.omega
+            _drive(robot, rate)
+            if rate.omega != 0.0:
+                turning.append((robot, rate))
+        space, ball, holder = field.space, field.ball, self._holder
         dt = geometry.PHYSICS_SUBSTEP
-        for _ in range(SUBSTEPS_PER_TICK):
-            for robot, rate in zip(self._robot_order, rates, strict=True):
-                body = robot.body
-                angle = body.angle
-                cos_a, sin_a = math.cos(angle), math.sin(angle)
-                robot.legs.velocity = (
-                    cos_a * rate.vx - sin_a * rate.vy,
-                    sin_a * rate.vx + cos_a * rate.vy,
-                )
-                # Nothing else can turn a robot (infinite moment), so its turn rate is set.
-                body.angular_velocity = rate.omega
-            if self._holder is None:
+        for substep in range(SUBSTEPS_PER_TICK):
+            if substep:
+                for robot, rate in turning:
+                    _drive(robot, rate)
+            if holder is None:
                 self._roll(ball)
             space.step(dt)
             self._substeps += 1
-            if self._holder is not None:
-                ball.position = self._holder.hold_point()
-                ball.velocity = self._holder.hold_point_velocity()
-            self._watch_lines(ball)
+            if holder is None:
+                x, y = ball.position
+            else:
+                x, y = holder.hold_point()
+            self._watch_lines(x, y)
+        if holder is not None:
+            # Off the space while held: brought along once a tick, for percepts and snapshots.
+            ball.position = holder.hold_point()
+            ball.velocity = holder.hold_point_velocity()
         self._tick += 1
         return self._take_events()
 
     # --- internals -------------------------------------------------------------------
 
-    def _obey(self, robot: _Robot, command: MotorCommand) -> None:
+    def _obey(self, robot: SimRobot, command: MotorCommand) -> None:
         action = command.action
         if action == "walk":
             robot.walk = BodyRates(command.vx, command.vy, command.omega)
@@ -318,19 +267,18 @@ class FieldSimulator:
             robot.stand()
             self._kick(robot, command.kick, command.kick_distance)
 
-    def _rates(self, robot: _Robot) -> BodyRates:
+    def _rates(self, robot: SimRobot) -> BodyRates:
         holding = self._holder is robot
         if robot.target is not None:
             return goto_rates(robot.pose(), robot.target, holding_ball=holding)
         walk = robot.walk
         return clip_rates(walk.vx, walk.vy, walk.omega, holding_ball=holding)
 
-    def _in_reach(self, robot: _Robot) -> bool:
-        hx, hy = robot.hold_point()
+    def _in_reach(self, robot: SimRobot) -> bool:
         bx, by = self._require_field().ball.position
-        return math.hypot(bx - hx, by - hy) <= geometry.GRAB_REACH
+        return robot.reaches(bx, by)
 
-    def _grab(self, robot: _Robot) -> None:
+    def _grab(self, robot: SimRobot) -> None:
         if self._holder is robot:
             return
         field = self._require_field()
@@ -342,10 +290,13 @@ class FieldSimulator:
             self._emit("grab_failed", robot=robot.name, x=bx, y=by, detail="slipped")
             return
         previous = self._holder
+        if previous is None:
+            field.space.remove(field.ball, field.ball_shape)
+        else:
+            self._drop_held_shape()
         self._holder = robot
-        # A held ball rides at the chest and no longer bounces off anything; others can
-        # still touch it (and take it with a grab of their own).
-        field.ball_shape.sensor = True
+        self._held_shape = held_ball_shape(robot.body)
+        field.space.add(self._held_shape)
         field.ball.position = robot.hold_point()
         field.ball.velocity = robot.hold_point_velocity()
         detail = "" if previous is None else f"from {previous.name}"
@@ -353,14 +304,26 @@ class FieldSimulator:
         if robot.name == GOALIE:
             self._emit("goalie_touch", robot=robot.name, x=bx, y=by, detail="grab")
 
-    def _let_go(self, robot: _Robot) -> None:
+    def _let_go(self, robot: SimRobot) -> None:
+        """Put the held ball back into play as a body of its own, just clear of the chest."""
         field = self._require_field()
+        self._drop_held_shape()
         self._holder = None
-        field.ball_shape.sensor = False
-        field.ball.position = robot.hold_point()
+        angle = robot.body.angle
+        hx, hy = robot.hold_point()
+        field.ball.position = (
+            hx + RELEASE_GAP * math.cos(angle),
+            hy + RELEASE_GAP * math.sin(angle),
+        )
         field.ball.velocity = robot.hold_point_velocity()
+        field.space.add(field.ball, field.ball_shape)
 
-    def _kick(self, robot: _Robot, kind: str, kick_distance: float | None) -> None:
+    def _drop_held_shape(self) -> None:
+        if self._held_shape is not None:
+            self._require_field().space.remove(self._held_shape)
+            self._held_shape = None
+
+    def _kick(self, robot: SimRobot, kind: str, kick_distance: float | None) -> None:
         if self._holder is robot:
             self._let_go(robot)
         elif self._holder is not None or not self._in_reach(robot):
@@ -384,14 +347,15 @@ class FieldSimulator:
         scale = self._kick_model.slowed(speed) / speed
         ball.velocity = (vx * scale, vy * scale)
 
-    def _watch_lines(self, ball: pymunk.Body) -> None:
-        position = (ball.position.x, ball.position.y)
-        if self._in_play:
-            crossing = ball_crossing(self._last_ball, position)
+    def _watch_lines(self, x: float, y: float) -> None:
+        # A move that ends inside the lines crossed none of them (the common case, cheaply).
+        inside = abs(x) <= geometry.FIELD_HALF_X and abs(y) <= geometry.FIELD_HALF_Y
+        if self._in_play and not inside:
+            crossing = ball_crossing(self._last_ball, (x, y))
             if crossing is not None:
                 self._emit(crossing.kind, x=crossing.x, y=crossing.y, goal=crossing.goal)
                 self._in_play = False
-        self._last_ball = position
+        self._last_ball = (x, y)
 
     def _on_ball_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         name = next(
@@ -399,8 +363,10 @@ class FieldSimulator:
         )
         if name is None or (self._holder is not None and self._holder.name == name):
             return
-        ball = self._require_field().ball
-        bx, by = ball.position
+        if self._holder is None:
+            bx, by = self._require_field().ball.position
+        else:
+            bx, by = self._holder.hold_point()
         # The contact happens inside the substep being run, so it is stamped with its end.
         time = (self._substeps + 1) * geometry.PHYSICS_SUBSTEP
         self._emit("touch", robot=name, x=bx, y=by, at=time)
@@ -439,7 +405,7 @@ class FieldSimulator:
         events, self._events = self._events, []
         return events
 
-    def _robot(self, name: str) -> _Robot:
+    def _robot(self, name: str) -> SimRobot:
         robot = self._robots.get(name)
         if robot is None:
             raise FieldSimError(f"no robot named {name!r} in this scenario")
@@ -451,7 +417,11 @@ class FieldSimulator:
         return self._field
 
 
-def _body_state(name: str, body: pymunk.Body) -> BodyState:
-    x, y = body.position
-    vx, vy = body.velocity
-    return BodyState(name, x, y, body.angle, vx, vy, body.angular_velocity)
+def _drive(robot: SimRobot, rate: BodyRates) -> None:
+    """Set the robot's legs walking at its body-frame `rate` for its current heading."""
+    angle = robot.body.angle
+    cos_a, sin_a = math.cos(angle), math.sin(angle)
+    robot.legs.velocity = (
+        cos_a * rate.vx - sin_a * rate.vy,
+        sin_a * rate.vx + cos_a * rate.vy,
+    )

@@ -94,10 +94,7 @@ def test_no_crossing_without_leaving_the_field(
 
 
 def carried_to_the_end_line(y: float) -> tuple[FieldSimulator, list[SimEvent]]:
-    """attack-1 carries the ball straight over the cyan end line with its centre at `y`.
-
-    A held ball goes through the posts, so the exact boundary can be reached in the world.
-    """
+    """attack-1 grabs the ball and carries it straight at the cyan end line, centre at `y`."""
     x = 2400.0
     spec = ScenarioSpec(
         "carry", (x + geometry.HOLD_DISTANCE + 2.0, y), (StartPose(ROBOT, x, y, 0.0),)
@@ -111,15 +108,26 @@ def carried_to_the_end_line(y: float) -> tuple[FieldSimulator, list[SimEvent]]:
 
 @pytest.mark.parametrize(
     ("y", "kind"),
-    [(399.0, "goal"), (-399.0, "goal"), (401.0, "out"), (-401.0, "out")],
-    ids=["goal-at-399", "goal-at-minus-399", "out-at-401", "out-at-minus-401"],
+    [(0.0, "goal"), (-250.0, "goal"), (600.0, "out"), (-1000.0, "out")],
+    ids=["goal-centre", "goal-off-centre", "out-left-of-post", "out-right-of-post"],
 )
-def test_the_world_reports_goal_or_out_at_the_post(y: float, kind: str) -> None:
+def test_carrying_the_ball_over_the_end_line_is_a_goal_or_an_out(y: float, kind: str) -> None:
     sim, events = carried_to_the_end_line(y)
     crossings = [e for e in events if e.kind in ("goal", "out")]
     assert [(e.kind, e.x, e.y, e.goal) for e in crossings] == [(kind, 2700.0, y, "cyan")]
     assert not sim.in_play
     assert not sim.percept(ROBOT).playing
+
+
+@pytest.mark.parametrize("y", [399.0, -401.0], ids=["inside-post", "outside-post"])
+def test_a_carried_ball_cannot_go_through_a_post(y: float) -> None:
+    sim, events = carried_to_the_end_line(y)
+    assert [e.kind for e in events] == ["grab"]
+    ball = sim.snapshot().ball
+    post_y = math.copysign(geometry.GOAL_HALF_WIDTH, y)
+    distance = math.hypot(ball.x - geometry.FIELD_HALF_X, ball.y - post_y)
+    assert distance >= geometry.BALL_RADIUS + geometry.POST_RADIUS - 1.0
+    assert ball.x < geometry.FIELD_HALF_X
 
 
 def exact_kick(x: float, y: float, heading: float, kind: str = "forward") -> FieldSimulator:

@@ -10,6 +10,7 @@ import pytest
 
 from bus.messages import MotorCommand, Percept, RobotReport, ScenarioSpec, StartPose
 from field_sim import geometry
+from field_sim.bodies import RELEASE_GAP
 from field_sim.errors import CommandError, FieldSimError, ScenarioError
 from field_sim.kick_model import KickModel
 from field_sim.scenarios import load_scenario
@@ -273,8 +274,52 @@ def test_another_robot_can_take_a_held_ball() -> None:
     sim.reset(spec, 1)
     sim.step({ROBOT: command("grab")})
     events = sim.step({"defend-1": command("grab", "defend-1")})
-    assert [(e.kind, e.robot, e.detail) for e in events] == [("grab", "defend-1", "from attack-1")]
+    # The ball, now at the defender's chest, is pressed against the attacker's: a touch.
+    assert [(e.kind, e.robot, e.detail) for e in events] == [
+        ("grab", "defend-1", "from attack-1"),
+        ("touch", "attack-1", ""),
+    ]
     assert sim.holder == "defend-1"
+    assert sim.percept("defend-1").holding_ball
+    assert not sim.percept(ROBOT).holding_ball
+
+
+def test_a_carried_ball_bumps_into_other_robots_and_pushes_them() -> None:
+    spec = ScenarioSpec(
+        "blocked",
+        (-1000.0 + geometry.HOLD_DISTANCE + 2.0, 0.0),
+        (StartPose(ROBOT, -1000.0, 0.0, 0.0), StartPose("defend-1", -400.0, 0.0, math.pi / 2)),
+    )
+    sim = FieldSimulator(grab_failure_probability=0.0)
+    sim.reset(spec, 1)
+    sim.step({ROBOT: command("grab")})
+    events = sim.step({ROBOT: command("walk", vx=200.0)})
+    for _ in range(30):
+        events += sim.step({})
+    assert [(e.kind, e.robot) for e in events] == [("touch", "defend-1")]
+    world = sim.snapshot()
+    defender = world.robots[1]
+    # The ball stays against the defender's flank, and the two robots push each other: the
+    # attacker walks on, slower, shoving the defender (who wants to stand) before it.
+    defender_flank = defender.x - geometry.ROBOT_WIDTH / 2
+    assert world.ball.x + geometry.BALL_RADIUS == pytest.approx(defender_flank, abs=1.0)
+    assert 0.0 < defender.vx < 200.0
+    assert defender.vx == pytest.approx(world.robots[0].vx)
+    assert sim.holder == ROBOT
+
+
+def test_letting_go_is_not_a_touch() -> None:
+    sim = FieldSimulator(grab_failure_probability=0.0)
+    sim.reset(lone_robot(), 1)
+    events = sim.step({ROBOT: command("grab")})
+    events += sim.step({ROBOT: command("release")})
+    for _ in range(10):
+        events += sim.step({})
+    assert [e.kind for e in events] == ["grab", "release"]
+    release = events[1]
+    assert (release.x, release.y) == pytest.approx(
+        (-1000.0 + geometry.HOLD_DISTANCE + RELEASE_GAP, 0.0)
+    )
 
 
 # --- percepts ------------------------------------------------------------------------
