@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bus.messages import MotorCommand, ScenarioSpec, SimEvent, StartPose
 from field_sim import geometry
@@ -271,3 +273,32 @@ def test_one_shot_actions_come_first_in_robot_order_then_the_substeps() -> None:
     ]
     assert [e.time for e in events] == sorted(e.time for e in events)
     assert events[-1].time > 0.1
+
+
+# --- crossings, as properties --------------------------------------------------------
+
+FIELD_X = st.floats(-geometry.FIELD_HALF_X, geometry.FIELD_HALF_X)
+FIELD_Y = st.floats(-geometry.FIELD_HALF_Y, geometry.FIELD_HALF_Y)
+CARPET_X = st.floats(-geometry.CARPET_HALF_X, geometry.CARPET_HALF_X)
+CARPET_Y = st.floats(-geometry.CARPET_HALF_Y, geometry.CARPET_HALF_Y)
+
+
+@settings(derandomize=True, max_examples=400, deadline=None)
+@given(x0=FIELD_X, y0=FIELD_Y, x1=CARPET_X, y1=CARPET_Y)
+def test_a_move_out_of_the_field_crosses_exactly_one_line_on_its_way(
+    x0: float, y0: float, x1: float, y1: float
+) -> None:
+    crossing = ball_crossing((x0, y0), (x1, y1))
+    if geometry.in_field(x1, y1):
+        assert crossing is None
+        return
+    assert crossing is not None
+    assert 0.0 <= crossing.fraction <= 1.0
+    on_end_line = abs(crossing.x) == geometry.FIELD_HALF_X
+    assert on_end_line or abs(crossing.y) == geometry.FIELD_HALF_Y
+    assert min(x0, x1) - 1e-9 <= crossing.x <= max(x0, x1) + 1e-9
+    assert min(y0, y1) - 1e-9 <= crossing.y <= max(y0, y1) + 1e-9
+    if crossing.kind == "goal":
+        assert on_end_line and abs(crossing.y) < geometry.GOAL_HALF_WIDTH
+    expected_goal = ("cyan" if crossing.x > 0 else "yellow") if on_end_line else None
+    assert crossing.goal == expected_goal

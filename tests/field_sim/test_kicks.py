@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bus.messages import MotorCommand, ScenarioSpec, StartPose
 from field_sim import geometry
@@ -62,6 +64,18 @@ def kick_to_rest(
 def test_launch_speed_inverts_the_discrete_roll(distance: float) -> None:
     model = KickModel()
     assert model.roll_distance(model.launch_speed(distance)) == pytest.approx(distance, rel=1e-12)
+
+
+@settings(derandomize=True, max_examples=300, deadline=None)
+@given(
+    distance=st.floats(0.0, 6000.0),
+    deceleration=st.floats(100.0, 5000.0),
+)
+def test_launch_speed_inverts_the_roll_for_any_carpet(distance: float, deceleration: float) -> None:
+    model = KickModel(deceleration=deceleration)
+    assert model.roll_distance(model.launch_speed(distance)) == pytest.approx(
+        distance, rel=1e-9, abs=1e-9
+    )
 
 
 def test_a_zero_distance_kick_does_not_move_the_ball() -> None:
