@@ -85,10 +85,10 @@ def open_session(config: zenoh.Config, what: str) -> zenoh.Session:
         raise TransportError(f"{what}: {zenoh_reason(error)}") from None
 
 
-_Item = tuple[Callable[[str, Any], None], str, Any]
+SampleItem = tuple[Callable[[str, Any], None], str, Any]
 
 
-class _Inbox:
+class SampleInbox:
     """Samples handed from Zenoh's threads to the loop: bounded, never blocks the producer."""
 
     def __init__(
@@ -98,12 +98,12 @@ class _Inbox:
         self._capacity = capacity
         self._dispatch = dispatch
         self._lock = threading.Lock()
-        self._items: deque[_Item] = deque()
+        self._items: deque[SampleItem] = deque()
         self._overflow: Counter[str] = Counter()
         self._scheduled = False
         self.closed = False
 
-    def put(self, item: _Item) -> None:
+    def put(self, item: SampleItem) -> None:
         """Called on a Zenoh thread."""
         with self._lock:
             if self.closed:
@@ -172,7 +172,7 @@ class ZenohTransport:
         self.session = session
         self.stats = TransportStats()
         self._dispatch = Dispatcher(self.stats)
-        self._inbox = _Inbox(loop, max_pending, self._dispatch)
+        self._inbox = SampleInbox(loop, max_pending, self._dispatch)
         self._express = express
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._owned: list[_Subscription | _Token] = []

@@ -1,0 +1,272 @@
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import types
+import typing
+from typing import Any, Literal, get_args, get_origin, get_type_hints
+
+import msgpack
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bus import codec, messages
+from bus.errors import DecodeError, EncodeError
+from bus.messages import (
+    SCHEMA_VERSION,
+    BallPercept,
+    Message,
+    MotorCommand,
+    Percept,
+    RobotReport,
+    ScenarioSpec,
+    StartPose,
+    TrialControl,
+)
+
+INT64 = st.integers(min_value=-(2**63), max_value=2**63 - 1)
+FLOATS = st.floats(allow_nan=False)
+
+
+def strategy_for(hint: Any) -> st.SearchStrategy[Any]:
+    """Values of a type hint, built the way the codec reads hints."""
+    origin, args = get_origin(hint), get_args(hint)
+    if hint is float:
+        return FLOATS | INT64.map(float)
+    if hint is int:
+        return INT64
+    if hint is str:
+        return st.text(max_size=20)
+    if hint is bool:
+        return st.booleans()
+    if origin is Literal:
+        return st.sampled_from(args)
+    if origin in (types.UnionType, typing.Union):
+        return st.one_of([strategy_for(arg) for arg in args if arg is not type(None)]) | st.none()
+    if origin is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            return st.lists(strategy_for(args[0]), max_size=4).map(tuple)
+        return st.tuples(*(strategy_for(arg) for arg in args))
+    if dataclasses.is_dataclass(hint):
+        return record_strategy(hint)  # type: ignore[arg-type]
+    raise TypeError(f"no strategy for {hint!r}")
+
+
+def record_strategy(cls: type) -> st.SearchStrategy[Any]:
+    hints = get_type_hints(cls)
+    fields = {f.name: strategy_for(hints[f.name]) for f in dataclasses.fields(cls) if f.init}
+    return st.builds(cls, **fields)
+
+
+MESSAGE_CLASSES = sorted(codec.message_types().values(), key=lambda cls: cls.TYPE)
+
+
+def test_the_registry_holds_every_message_class_with_a_type() -> None:
+    def walk(cls: type[Message]) -> set[type[Message]]:
+        found = set()
+        for sub in cls.__subclasses__():
+            found |= {sub} | walk(sub)
+        return found
+
+    expected = {cls for cls in walk(Message) if cls.TYPE}
+    assert set(codec.message_types().values()) == expected
+    assert {"cmd", "percept", "event", "control", "sim_status"} <= set(codec.message_types())
+
+
+@pytest.mark.parametrize("cls", MESSAGE_CLASSES, ids=[cls.TYPE for cls in MESSAGE_CLASSES])
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_round_trip(cls: type[Message], data: st.DataObject) -> None:
+    message = data.draw(record_strategy(cls))
+    decoded = codec.decode(codec.encode(message))
+    assert decoded == message
+    assert type(decoded) is cls
+
+
+def test_the_wire_format_is_a_versioned_map() -> None:
+    command = MotorCommand(sender="attack-1", time=1.5, tick=15, action="goto", target=(1, 2, 3))
+    assert msgpack.unpackb(codec.encode(command)) == {
+        "v": SCHEMA_VERSION,
+        "type": "cmd",
+        "sender": "attack-1",
+        "time": 1.5,
+        "tick": 15,
+        "action": "goto",
+        "vx": 0.0,
+        "vy": 0.0,
+        "omega": 0.0,
+        "target": [1, 2, 3],
+        "kick": None,
+        "kick_distance": None,
+    }
+
+
+def test_nested_dataclasses_travel_as_maps() -> None:
+    control = TrialControl(
+        sender="referee",
+        time=0.0,
+        command="reset",
+        trial=3,
+        seed=9,
+        scenario=ScenarioSpec("s1", (100.0, 0.0), (StartPose("attack-1", -1.0, 2.0, 0.5),)),
+    )
+    body = msgpack.unpackb(codec.encode(control))
+    assert body["scenario"] == {
+        "name": "s1",
+        "ball": [100.0, 0.0],
+        "robots": [{"name": "attack-1", "x": -1.0, "y": 2.0, "theta": 0.5}],
+    }
+    assert codec.decode(codec.encode(control)) == control
+
+
+def test_ints_are_accepted_for_floats_and_become_floats() -> None:
+    body = {"v": 1, "type": "cmd", "sender": "a", "time": 2, "tick": 1, "action": "walk", "vx": 5}
+    decoded = codec.decode(msgpack.packb(body))
+    assert isinstance(decoded, MotorCommand)
+    assert (decoded.time, decoded.vx) == (2.0, 5.0)
+    assert type(decoded.time) is float and type(decoded.vx) is float
+
+
+def test_fields_with_defaults_may_be_left_out() -> None:
+    body = {"v": 1, "type": "cmd", "sender": "a", "time": 0.0, "tick": 1, "action": "stop"}
+    assert codec.decode(msgpack.packb(body)) == MotorCommand("a", 0.0, 1, "stop")
+
+
+def _percept_body(**changes: Any) -> dict[str, Any]:
+    percept = Percept(
+        sender="sim",
+        time=0.1,
+        tick=1,
+        trial=0,
+        robot="attack-1",
+        pose=(0.0, 1.0, 2.0),
+        ball=BallPercept(1.0, 2.0, 0.0, 0.0, True),
+        holding_ball=False,
+        opponents=(RobotReport("defend-1", 1.0, 2.0, 3.0),),
+    )
+    body: dict[str, Any] = msgpack.unpackb(codec.encode(percept))
+    body.update(changes)
+    return body
+
+
+def _with_bytes_key() -> dict[str | bytes, Any]:
+    body: dict[str | bytes, Any] = {**_percept_body()}
+    body[b"raw"] = 1
+    return body
+
+
+def _cmd(**changes: Any) -> bytes:
+    body = {"v": 1, "type": "cmd", "sender": "a", "time": 0.0, "tick": 1, "action": "walk"}
+    body.update(changes)
+    return msgpack.packb(body)  # type: ignore[no-any-return]
+
+
+GARBAGE: list[tuple[str, bytes, str, str]] = [
+    ("empty", b"", "not_msgpack", "not msgpack: truncated data"),
+    ("truncated", codec.encode(MotorCommand("a", 0.0, 1, "stop"))[:-3], "not_msgpack",
+     "not msgpack: truncated data"),
+    ("format-byte", b"\xc1", "not_msgpack", "not msgpack: invalid format byte"),
+    ("extra", _cmd() + b"\x00", "not_msgpack", "not msgpack: extra bytes after the message"),
+    ("utf8", b"\xd9\x02\xff\xfe", "not_msgpack", "not msgpack: a string is not valid UTF-8"),
+    ("int-key", b"\x81\x01\x02", "not_a_map", "a map key is not a string"),
+    ("array", msgpack.packb([1, 2]), "not_a_map", "not a map but tuple"),
+    ("number", msgpack.packb(7), "not_a_map", "not a map but int"),
+    ("no-version", msgpack.packb({"type": "cmd"}), "schema_version", "missing schema version 'v'"),
+    ("future-version", msgpack.packb({"v": 2, "type": "cmd"}), "schema_version",
+     "schema version 2, expected 1"),
+    ("bool-version", msgpack.packb({"v": True, "type": "cmd"}), "schema_version",
+     "schema version True, expected 1"),
+    ("no-type", msgpack.packb({"v": 1}), "unknown_type", "missing message type 'type'"),
+    ("unknown-type", msgpack.packb({"v": 1, "type": "teleport"}), "unknown_type",
+     "unknown message type 'teleport'"),
+    ("int-type", msgpack.packb({"v": 1, "type": 3}), "unknown_type", "unknown message type 3"),
+    ("missing-field", msgpack.packb({"v": 1, "type": "cmd", "sender": "a", "time": 0.0,
+                                      "tick": 1}), "missing_field",
+     "MotorCommand: missing field 'action'"),
+    ("unknown-field", _cmd(speed=3), "unknown_field", "MotorCommand: unknown field 'speed'"),
+    ("str-for-int", _cmd(tick="1"), "wrong_type", "MotorCommand.tick: expected int, got str"),
+    ("bool-for-int", _cmd(tick=True), "wrong_type", "MotorCommand.tick: expected int, got bool"),
+    ("float-for-int", _cmd(tick=1.0), "wrong_type",
+     "MotorCommand.tick: expected int, got float"),
+    ("bool-for-float", _cmd(vx=False), "wrong_type",
+     "MotorCommand.vx: expected float, got bool"),
+    ("none-for-float", _cmd(vx=None), "wrong_type", "MotorCommand.vx: expected float, got None"),
+    ("literal", _cmd(action="fly"), "bad_value",
+     "MotorCommand.action: 'fly' is not one of 'walk', 'goto', 'grab', 'release', 'kick', 'stop'"),
+    ("literal-type", _cmd(action=1), "wrong_type",
+     "MotorCommand.action: expected one of 'walk', 'goto', 'grab', 'release', 'kick', 'stop', "
+     "got int"),
+    ("optional-tuple", _cmd(target="x"), "wrong_type",
+     "MotorCommand.target: expected tuple[float, float, float] | None, got str"),
+    ("tuple-length", _cmd(target=[1.0, 2.0]), "bad_value",
+     "MotorCommand.target: expected 3 items, got 2"),
+    ("tuple-item", _cmd(target=[1.0, "y", 2.0]), "wrong_type",
+     "MotorCommand.target[1]: expected float, got str"),
+    ("nested-field", msgpack.packb(_percept_body(ball={"x": "1"})), "wrong_type",
+     "Percept.ball.x: expected float, got str"),
+    ("nested-missing", msgpack.packb(_percept_body(ball={"x": 1.0})), "missing_field",
+     "Percept.ball: missing field 'y'"),
+    ("nested-not-map", msgpack.packb(_percept_body(ball=[1.0])), "wrong_type",
+     "Percept.ball: expected BallPercept, got tuple"),
+    ("variadic-item", msgpack.packb(_percept_body(opponents=[{"name": "d", "x": 1.0}])),
+     "missing_field", "Percept.opponents[0]: missing field 'y'"),
+    ("variadic-not-array", msgpack.packb(_percept_body(opponents={})), "wrong_type",
+     "Percept.opponents: expected tuple[RobotReport, ...], got dict"),
+    ("bytes-key", msgpack.packb(_with_bytes_key(), use_bin_type=True),
+     "unknown_field", "Percept: unknown field b'raw'"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("data", "reason", "message"),
+    [case[1:] for case in GARBAGE],
+    ids=[case[0] for case in GARBAGE],
+)
+def test_garbage_is_refused_with_one_line(data: bytes, reason: str, message: str) -> None:
+    with pytest.raises(DecodeError) as raised:
+        codec.decode(data)
+    assert (raised.value.reason, str(raised.value)) == (reason, message)
+    assert "\n" not in str(raised.value)
+
+
+@settings(max_examples=300, deadline=None)
+@given(data=st.binary(max_size=200))
+def test_random_bytes_never_escape_as_another_exception(data: bytes) -> None:
+    with contextlib.suppress(DecodeError):
+        codec.decode(data)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    body=st.dictionaries(
+        st.sampled_from(["sender", "time", "tick", "action", "vx", "target", "kick", "x"]),
+        st.none()
+        | st.booleans()
+        | INT64
+        | FLOATS
+        | st.text(max_size=5)
+        | st.lists(FLOATS, max_size=4),
+    )
+)
+def test_random_maps_never_escape_as_another_exception(body: dict[str, Any]) -> None:
+    with contextlib.suppress(DecodeError):
+        codec.decode(msgpack.packb({"v": 1, "type": "cmd", **body}))
+
+
+def test_a_value_msgpack_cannot_carry_is_an_encode_error() -> None:
+    command = MotorCommand("a", 0.0, np.int64(3), "stop")  # type: ignore[arg-type]
+    with pytest.raises(EncodeError) as raised:
+        codec.encode(command)
+    assert str(raised.value) == "cannot encode MotorCommand: can not serialize 'numpy.int64' object"
+
+
+def test_a_class_without_a_wire_type_cannot_be_encoded() -> None:
+    with pytest.raises(EncodeError) as raised:
+        codec.encode(Message("a", 0.0))
+    assert str(raised.value) == "Message is not a registered message class"
+
+
+def test_the_messages_module_declares_the_schema_version() -> None:
+    assert messages.SCHEMA_VERSION == 1
