@@ -244,7 +244,7 @@ class CBRAttacker:
         adapted = {a.robot: (a.x, a.y) for a in message.roles}
         play = None
         if self.name in roles:
-            play = Play(case, roles[self.name], roles, message.ball, self.defending)
+            play = Play(case, roles[self.name], roles, message.ball, self.defending, adapted)
         self.reuse = _Reuse(message.fence, message.sender, play, roles, adapted)
         if message.sender == self.name:
             self.cases_used.append(case.id)

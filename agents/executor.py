@@ -39,6 +39,10 @@ ACTION_TIMEOUT: Mapping[str, float] = {
     "wait": 1.0,
     "dribble": 12.0,
 }
+# The passer waits (holding the ball) for the receiver to be this near its adapted position,
+# but no longer than RECEIVER_PATIENCE: dependent positioning starts it before it arrives.
+RECEIVER_NEAR = 250.0
+RECEIVER_PATIENCE = 2.5
 # Once the pass is on its way, the receiver goes for the ball when it is this slow or near.
 RECEIVE_SPEED = 250.0
 RECEIVE_NEAR = 350.0
@@ -54,6 +58,7 @@ class Play:
     roles: Mapping[str, int]
     anchor: Point
     defending: Goal
+    adapted: Mapping[str, Point] = field(default_factory=dict)
 
     def point(self, dx: float, dy: float) -> Point:
         return (self.anchor[0] + dx, self.anchor[1] + dy)
@@ -182,6 +187,10 @@ class SequenceExecutor:
             return Outcome(skills.stand(view), abort=f"receiver {receiver} unknown")
         distance = min(max(math.dist(view.ball, target), PASS_MIN_DISTANCE), PASS_MAX_DISTANCE)
         direction = skills.heading_to(view.ball, target)
+        waiting = view.time - self.action_started < RECEIVER_PATIENCE
+        post = self.play.adapted.get(receiver)
+        if waiting and post is not None and math.dist(target, post) > RECEIVER_NEAR:
+            return Outcome(skills.turn_to(view, direction))
         if _blocked(kick_segment("pass", view.ball, direction, distance), opponents) is not None:
             return Outcome(skills.stand(view), abort=f"opponent on the pass to {receiver}")
         command = skills.aim_and_kick(view, "pass", direction, distance)
@@ -195,6 +204,9 @@ class SequenceExecutor:
         if view.holding:
             return None
         if not self.pass_seen:
+            post = self.play.adapted.get(self.me)
+            if post is not None and view.distance_to(post) > POSITION_TOLERANCE:
+                return Outcome(skills.go_to(view, post))
             return Outcome(skills.stand(view))
         vx, vy = view.ball_velocity
         speed = math.hypot(vx, vy)

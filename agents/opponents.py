@@ -97,8 +97,7 @@ class RegionKeeper:
             return skills.aim_and_kick(view, "forward", clear)
         if self.region.contains(view.ball):
             if math.dist(skills.hold_point(view), view.ball) <= GRAB_DISTANCE:
-                # In reach: kick it away at once rather than stop to grab it.
-                return view.command("kick", kick="forward")
+                return view.command("grab")
             command = skills.get_ball(view, clear)
             if command.action == "goto" and command.target is not None:
                 x, y, theta = command.target

@@ -24,8 +24,16 @@ OPPONENT_RADIUS = 400.0
 SHOOTING_RANGE = 2200.0
 DODGE_ANGLE = math.radians(45.0)
 DODGE_STEP = 450.0
+DODGE_TIME = 3.0
 # A robot backing up keeps this far from the ball.
 BACK_UP_DISTANCE = 900.0
+
+
+@dataclass(frozen=True)
+class _Dodge:
+    heading: float
+    start: Point
+    since: float
 
 
 @dataclass(frozen=True)
@@ -42,7 +50,7 @@ class ReactivePlayer:
         self.defending = defending
         self.backups = 0
         self._backing = False
-        self._dodge: float | None = None
+        self._dodge: _Dodge | None = None
 
     def reset(self) -> None:
         self.backups = 0
@@ -92,21 +100,25 @@ class ReactivePlayer:
     def _attack(self, view: View, opponents: Sequence[Point]) -> MotorCommand:
         goal = skills.goal_centre(self.defending)
         to_goal = skills.heading_to(view.ball, goal)
-        threat = self._threat(view, opponents, to_goal)
-        if threat is not None or self._dodge is not None:
-            if self._dodge is None and threat is not None:
-                # Dodge to the side the opponent is not on.
-                side = math.atan2(threat[1] - view.ball[1], threat[0] - view.ball[0]) - to_goal
-                self._dodge = to_goal - math.copysign(DODGE_ANGLE, math.sin(side))
-            heading = self._dodge if self._dodge is not None else to_goal
-            if threat is None:
-                self._dodge = None  # past the opponent: back to the goal
-            else:
-                target = (
-                    view.ball[0] + DODGE_STEP * math.cos(heading),
-                    view.ball[1] + DODGE_STEP * math.sin(heading),
+        if self._dodge is None:
+            threat = self._threat(view, opponents, to_goal)
+            if threat is not None:
+                # Dodge diagonally to the side the opponent is not on, then kick.
+                side = math.sin(
+                    math.atan2(threat[1] - view.ball[1], threat[0] - view.ball[0]) - to_goal
                 )
-                return skills.go_to(view, skills.clamp_to_field(target, 200.0), heading)
+                self._dodge = _Dodge(
+                    to_goal - math.copysign(DODGE_ANGLE, side), view.ball, view.time
+                )
+        dodge = self._dodge
+        if dodge is not None:
+            moved = math.dist(view.ball, dodge.start)
+            if moved < DODGE_STEP and view.time - dodge.since < DODGE_TIME:
+                target = (
+                    dodge.start[0] + (DODGE_STEP + 100) * math.cos(dodge.heading),
+                    dodge.start[1] + (DODGE_STEP + 100) * math.sin(dodge.heading),
+                )
+                return skills.go_to(view, skills.clamp_to_field(target, 200.0), dodge.heading)
         return skills.aim_and_kick(view, "forward", to_goal)
 
     def _threat(self, view: View, opponents: Sequence[Point], to_goal: float) -> Point | None:

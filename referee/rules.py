@@ -4,8 +4,9 @@ Outcomes: goal (the ball enters the attacked goal); close (out over that goal's 
 at most CLOSE_MARGIN outside a post); block (the goalie touches, grabs or kicks the
 ball); out (any other crossing of a field line, an own goal included); timeout (none of
 these within the trial's limit of simulated time). Defender ball possession counts the
-times the defender touched or kicked the ball: a kick in the same contact as the touch
-before it is one possession, not two.
+times the defender touched or kicked the ball. Contacts less than SAME_CONTACT apart are
+one possession (a robot pushing a ball touches it many times), and touching a ball that
+an attacker holds is not possessing it.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ OUTCOMES: Final[tuple[Outcome, ...]] = ("goal", "close", "block", "out", "timeou
 TRIAL_TIMEOUT: Final = 60.0
 DEFENDER: Final = "defend-1"
 GOALIE: Final = "defend-2"
-# A defender kick within this long after its touch belongs to the same possession.
-SAME_CONTACT: Final = 0.5
+# Defender contacts closer together than this are one possession.
+SAME_CONTACT: Final = 1.0
 
 
 def classify_exit(event: SimEvent, attacking: Goal) -> Outcome | None:
@@ -49,16 +50,23 @@ class TrialJudge:
     ended_at: float | None = None
     defender_possession: int = 0
     touches: dict[str, int] = field(default_factory=dict)
+    holder: str | None = None
     _last_defender_touch: float | None = None
 
     def observe(self, event: SimEvent) -> Outcome | None:
         """Feed one event (in order); returns the outcome when this event ends the trial."""
         if self.outcome is not None:
             return None
-        if event.robot is not None and event.kind in ("touch", "kick", "grab"):
-            self.touches[event.robot] = self.touches.get(event.robot, 0) + (event.kind == "touch")
-            if event.robot == DEFENDER:
-                self._count_defender(event)
+        robot = event.robot
+        if robot is not None and event.kind in ("touch", "kick", "grab"):
+            if event.kind == "touch":
+                self.touches[robot] = self.touches.get(robot, 0) + 1
+            if robot == DEFENDER and self.holder in (None, DEFENDER):
+                self._count_defender(event.time)
+        if event.kind == "grab":
+            self.holder = robot
+        elif event.kind in ("kick", "release") and robot == self.holder:
+            self.holder = None
         outcome = classify_exit(event, self.attacking)
         if outcome is not None:
             self.outcome, self.ended_at = outcome, event.time
@@ -71,9 +79,8 @@ class TrialJudge:
             return "timeout"
         return None
 
-    def _count_defender(self, event: SimEvent) -> None:
+    def _count_defender(self, now: float) -> None:
         last = self._last_defender_touch
-        new_contact = last is None or event.time - last > SAME_CONTACT
-        if event.kind == "touch" or (event.kind == "kick" and new_contact):
+        if last is None or now - last > SAME_CONTACT:
             self.defender_possession += 1
-            self._last_defender_touch = event.time
+        self._last_defender_touch = now
