@@ -113,7 +113,7 @@ class CBRAttacker:
 
     def on_percept(self, percept: Percept) -> Tick:
         if percept.trial != self._trial:
-            self._new_trial(percept.trial)
+            self._new_trial(percept.trial, percept.time)
         self._percept = percept
         view = View.of(percept)
         if not percept.playing:
@@ -133,6 +133,10 @@ class CBRAttacker:
         now = self._now()
         if isinstance(message, Belief):
             self.mates.on_belief(message, now)
+            fence = (message.epoch, message.selector)
+            if fence > self.election.fence and self.election.adopt(fence, None, now):
+                # A teammate lives in a newer epoch (we were cut off): leave ours.
+                self._drop_case(now)
         elif isinstance(message, CoordinationMessage) and message.sender != self.name:
             self._on_coordination(message, now)
         return self._flush()
@@ -157,6 +161,9 @@ class CBRAttacker:
     def _elect_if_selector(self, view: View, present: set[str]) -> None:
         if selector_of(present) != self.name:
             return
+        heard = {b.robot for b in self.mates.teammates(view.time)}
+        if present - heard - {self.name} and view.time - self.state_since < ELECTION_RETRY:
+            return  # a present teammate's belief has not arrived yet: wait for it a little
         election = self.election
         stale = (
             election.coordinator is None
@@ -204,11 +211,11 @@ class CBRAttacker:
         if isinstance(message, CaseAssigned):
             if election.adopt(message.fence, message.sender, now):
                 self._drop_case(now)
-            if self.reuse is not None and self.reuse.fence == message.fence:
-                return  # already playing it
             if message.sender != election.coordinator:
                 self._abort(f"case from {message.sender}, not coordinator {election.coordinator}")
                 return
+            if self.reuse is not None and self.reuse.fence == message.fence:
+                return  # already playing it
             self._apply_case(message, now)
             return
         reuse = self.reuse
@@ -234,6 +241,7 @@ class CBRAttacker:
                 reuse.executor.on_pass(message.receiver)
         elif isinstance(message, SequenceDone):
             reuse.done.add(message.robot)
+            self._end_epoch_if_all_done(now)
 
     def _apply_case(self, message: CaseAssigned, now: float) -> None:
         if message.case_id not in self.case_base:
@@ -324,6 +332,7 @@ class CBRAttacker:
                 reuse.done.add(self.name)
                 self._send(SequenceDone, robot=self.name)
                 self._enter("WAIT_END", view.time)
+                self._end_epoch_if_all_done(view.time)
             else:
                 return outcome.command
         busy = self.state in ("EXECUTE", "WAIT_END", "ADAPT") and reuse is not None
@@ -391,8 +400,9 @@ class CBRAttacker:
     def _opponents(self) -> tuple[RobotReport, ...]:
         return self._percept.opponents if self._percept is not None else ()
 
-    def _new_trial(self, trial: int) -> None:
+    def _new_trial(self, trial: int, now: float) -> None:
         self._trial = trial
+        self.state_since = now
         self.mates.reset()
         self.election.reset()
         self.default.reset()

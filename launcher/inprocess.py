@@ -125,6 +125,7 @@ class InProcessTrial:
         self.judge = TrialJudge(timeout=timeout)
         self.events: list[SimEvent] = []
         self.cases: list[CaseAssigned] = []
+        self.coordination: list[CoordinationMessage] = []
         self.last_beliefs: dict[str, Belief] = {}
         self.transports: dict[str, MemoryTransport] = {}
         for name, brain in self.brains.items():
@@ -163,6 +164,7 @@ class InProcessTrial:
         tap = self.bus.transport("referee")
 
         def on_case(_key: str, message: CoordinationMessage) -> None:
+            self.coordination.append(message)
             if isinstance(message, CaseAssigned):
                 self.cases.append(message)
 

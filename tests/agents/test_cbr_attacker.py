@@ -1,0 +1,282 @@
+"""The coordination protocol of paper §5 (Fig. 10) on two CBR attackers, tick by tick."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from agents.cbr_attacker import CBRAttacker
+from bus.messages import (
+    Abort,
+    CaseAssigned,
+    CoordinatorElected,
+    EpochEnded,
+    PassMade,
+    Ready,
+    RoleAssignment,
+    SequenceDone,
+)
+from tests.agents.harness import Team
+
+DEFENDER = (500.0, 0.0)
+GETTER_SPOT = (-200.0, 0.0, 0.0)
+RECEIVER_SPOT = (300.0, 900.0, 0.0)
+
+
+def states(team: Team) -> dict[str, str]:
+    return {n: b.state for n, b in team.brains.items()}
+
+
+def test_lowest_id_selects_and_the_closest_robot_coordinates() -> None:
+    team = Team.of()
+    team.begin({"attack-1": (-900.0, 0.0, 0.0), "attack-2": (-150.0, 60.0, 0.0)}, (0.0, 0.0),
+              opponents=[DEFENDER])  # fmt: skip
+    (elected,) = team.sent(CoordinatorElected)
+    assert (elected.sender, elected.fence, elected.coordinator) == (
+        "attack-1",
+        (1, "attack-1"),
+        "attack-2",
+    )
+    (case,) = team.sent(CaseAssigned)
+    assert (case.sender, case.case_id, case.fence) == ("attack-2", "pass", (1, "attack-1"))
+    assert {b.election.fence for b in team.brains.values()} == {(1, "attack-1")}
+    assert {b.election.coordinator for b in team.brains.values()} == {"attack-2"}
+
+
+def test_the_case_reaches_both_with_roles_and_adapted_positions() -> None:
+    team = Team.of()
+    team.begin({"attack-1": (-900.0, 0.0, 0.0), "attack-2": RECEIVER_SPOT}, (0.0, 0.0),
+              opponents=[DEFENDER])  # fmt: skip
+    (case,) = team.sent(CaseAssigned)
+    assert case.roles == (
+        RoleAssignment("attack-1", 0, -200.0, 0.0),
+        RoleAssignment("attack-2", 1, 300.0, 900.0),
+    )
+    # Dependent positioning: the ball getter is not there yet, so both adapt.
+    assert states(team) == {"attack-1": "ADAPT", "attack-2": "ADAPT"}
+
+
+def test_dependent_positioning_executes_when_the_ball_getter_arrives() -> None:
+    team = Team.of()
+    team.begin({"attack-1": (-900.0, 0.0, 0.0), "attack-2": (600.0, 1500.0, 0.0)}, (0.0, 0.0),
+              opponents=[DEFENDER])  # fmt: skip
+    assert states(team) == {"attack-1": "ADAPT", "attack-2": "ADAPT"}
+    team.step(
+        {"attack-1": GETTER_SPOT, "attack-2": (600.0, 1500.0, 0.0)},
+        (0.0, 0.0),
+        opponents=[DEFENDER],
+    )
+    assert [m.robot for m in team.sent(Ready)] == ["attack-1"]
+    # attack-2 is still 670 mm from its position, but starts at once.
+    assert states(team) == {"attack-1": "EXECUTE", "attack-2": "EXECUTE"}
+
+
+def test_independent_positioning_waits_for_everyone() -> None:
+    team = Team.of(positioning="independent")
+    team.begin(
+        {"attack-1": (-900.0, 0.0, 0.0), "attack-2": RECEIVER_SPOT},
+        (0.0, 0.0),
+        opponents=[DEFENDER],
+    )
+    assert states(team) == {"attack-1": "ADAPT", "attack-2": "WAIT_AT_POS"}
+    team.step(
+        {"attack-1": GETTER_SPOT, "attack-2": RECEIVER_SPOT}, (0.0, 0.0), opponents=[DEFENDER]
+    )
+    assert sorted(m.robot for m in team.sent(Ready)) == ["attack-1", "attack-2"]
+    assert states(team) == {"attack-1": "EXECUTE", "attack-2": "EXECUTE"}
+
+
+def _play_the_pass(team: Team) -> None:
+    """Ticks of an ideal pass: A holds the ball, passes, B catches it and kicks."""
+    ball = (0.0, 0.0)
+    team.begin({"attack-1": GETTER_SPOT, "attack-2": RECEIVER_SPOT}, ball, opponents=[DEFENDER])
+    assert states(team) == {"attack-1": "EXECUTE", "attack-2": "EXECUTE"}
+    aim = math.atan2(900.0, 300.0)
+    poses = {"attack-1": (-200.0, 0.0, aim), "attack-2": RECEIVER_SPOT}
+    team.step(poses, ball, opponents=[DEFENDER], holding="attack-1")  # got the ball, kicks the pass
+    (made,) = team.sent(PassMade)
+    assert (made.passer, made.receiver) == ("attack-1", "attack-2")
+    team.step(poses, (100.0, 300.0), opponents=[DEFENDER], ball_velocity=(300.0, 900.0))
+    assert states(team) == {"attack-1": "WAIT_END", "attack-2": "EXECUTE"}
+    team.step(
+        poses, (300.0, 1090.0), opponents=[DEFENDER], holding="attack-2"
+    )  # caught, facing goal
+    team.step(poses, (800.0, 1090.0), opponents=[DEFENDER])  # kicked
+
+
+def test_fig10_the_pass_case_ends_the_epoch_and_the_team_elects_again() -> None:
+    team = Team.of()
+    _play_the_pass(team)
+    assert [m.robot for m in team.sent(SequenceDone)] == ["attack-1", "attack-2"]
+    (ended,) = team.sent(EpochEnded)
+    assert (ended.sender, ended.fence) == ("attack-1", (1, "attack-1"))
+    assert states(team) == {"attack-1": "INITIAL", "attack-2": "INITIAL"}
+    team.step({"attack-1": (600.0, 1090.0, 0.0), "attack-2": (400.0, 1090.0, 0.0)}, (800.0, 1090.0))
+    assert team.sent(CoordinatorElected)[-1].fence == (2, "attack-1")
+
+
+def test_a_robot_not_in_the_case_waits_in_wait_end() -> None:
+    team = Team.of()
+    # No defender: the single-robot case is free, but the two-robot one ranks first ... so
+    # put attack-2 out of reach of role 1 to leave only the single case.
+    team.begin({"attack-1": GETTER_SPOT, "attack-2": (-2000.0, -1500.0, 0.0)}, (0.0, 0.0))
+    (case,) = team.sent(CaseAssigned)
+    assert case.case_id == "alone"
+    assert states(team) == {"attack-1": "EXECUTE", "attack-2": "WAIT_END"}
+
+
+def test_when_the_selector_disappears_the_next_lowest_takes_over() -> None:
+    team = Team.of()
+    team.begin(
+        {"attack-1": (-900.0, 0.0, 0.0), "attack-2": RECEIVER_SPOT},
+        (0.0, 0.0),
+        opponents=[DEFENDER],
+    )
+    survivor = team.brains["attack-2"]
+    survivor.on_liveliness("attack-1", False)
+    team.step({"attack-2": (-150.0, 0.0, 0.0)}, (0.0, 0.0))
+    abort = team.sent(Abort)[0]
+    assert (abort.robot, abort.reason) == ("attack-2", "attack-1 left the team")
+    team.step({"attack-2": (-150.0, 0.0, 0.0)}, (0.0, 0.0))
+    elected = team.sent(CoordinatorElected)[-1]
+    assert (elected.fence, elected.coordinator) == ((2, "attack-2"), "attack-2")
+    assert team.sent(CaseAssigned)[-1].case_id == "alone"
+    assert survivor.state == "EXECUTE"
+
+
+def test_a_stale_epochs_case_and_abort_are_ignored() -> None:
+    team = Team.of()
+    team.begin(
+        {"attack-1": (-900.0, 0.0, 0.0), "attack-2": RECEIVER_SPOT},
+        (0.0, 0.0),
+        opponents=[DEFENDER],
+    )
+    brain = team.brains["attack-2"]
+    before = (brain.state, brain.election.fence, brain.reuse)
+    stale = dict(sender="attack-1", time=0.1, epoch=0, selector="attack-1")
+    brain.on_message(CaseAssigned(**stale, case_id="alone", ball=(0.0, 0.0),
+                                  roles=(RoleAssignment("attack-2", 0, 0.0, 0.0),)))  # fmt: skip
+    brain.on_message(Abort(**stale, robot="attack-1", reason="woke up"))
+    assert (brain.state, brain.election.fence, brain.reuse) == before
+    assert brain.election.stale == 2
+
+
+def test_a_lower_selector_in_the_same_epoch_number_is_older() -> None:
+    team = Team.of()
+    team.begin(
+        {"attack-1": (-900.0, 0.0, 0.0), "attack-2": RECEIVER_SPOT},
+        (0.0, 0.0),
+        opponents=[DEFENDER],
+    )
+    brain = team.brains["attack-1"]
+    assert not brain.election.admits((1, "attack-0"))
+    assert brain.election.admits((1, "attack-1")) and brain.election.admits((1, "attack-3"))
+
+
+def test_two_robots_that_briefly_disagree_converge() -> None:
+    team = Team.of()
+    a, b = team.brains["attack-1"], team.brains["attack-2"]
+    team.cut.add(frozenset(("attack-1", "attack-2")))
+    a.on_liveliness("attack-2", False)
+    b.on_liveliness("attack-1", False)
+    poses = {"attack-1": (-900.0, 0.0, 0.0), "attack-2": (-1200.0, 800.0, 0.0)}
+    team.step(poses, (0.0, 0.0))
+    assert a.election.fence == (1, "attack-1") and b.election.fence == (1, "attack-2")
+    team.cut.clear()
+    a.on_liveliness("attack-2", True)
+    b.on_liveliness("attack-1", True)
+    for _ in range(30):
+        team.step(poses, (0.0, 0.0))
+        if a.election.fence == b.election.fence and a.reuse and b.reuse:
+            break
+    assert a.election.fence == b.election.fence
+    assert a.election.coordinator == b.election.coordinator
+    assert a.reuse is not None and b.reuse is not None and a.reuse.roles == b.reuse.roles
+
+
+@pytest.mark.parametrize(
+    ("setup", "reason"),
+    [
+        ("ball_moves", "ball 700 mm from the case's"),
+        ("robot_gone", "attack-2 left the team"),
+        ("ready_from_stranger", "ready from attack-9, who is not in the case"),
+        ("case_from_non_coordinator", "case from attack-2, not coordinator attack-1"),
+        ("adapt_timeout", "timeout in ADAPT"),
+        ("opponent_on_kick_path", "opponent on the path of kick(forward)"),
+        ("opponent_on_pass", "opponent on the pass to attack-2"),
+        ("action_timeout", "timeout in get_ball()"),
+    ],
+    ids=lambda v: v if " " not in v else "",
+)
+def test_every_abort_cause_sends_abort_and_the_team_goes_back(setup: str, reason: str) -> None:
+    team = Team.of()
+    far = {"attack-1": (-900.0, 0.0, 0.0), "attack-2": RECEIVER_SPOT}
+    ball = (0.0, 0.0)
+    team.begin(far, ball, opponents=[DEFENDER])
+    a: CBRAttacker = team.brains["attack-1"]
+    fence = a.election.fence
+    if setup == "ball_moves":
+        team.step(far, (700.0, 0.0), opponents=[DEFENDER])
+    elif setup == "robot_gone":
+        a.on_liveliness("attack-2", False)
+        team.step({"attack-1": far["attack-1"]}, ball, opponents=[DEFENDER])
+    elif setup == "ready_from_stranger":
+        team.deliver(
+            "x",
+            [Ready(sender="attack-9", time=0.1, epoch=1, selector="attack-1", robot="attack-9")],
+        )
+    elif setup == "case_from_non_coordinator":
+        team.deliver("x", [CaseAssigned(sender="attack-2", time=0.1, epoch=1, selector="attack-1",
+                                        case_id="alone", ball=ball, roles=())])  # fmt: skip
+    elif setup == "adapt_timeout":
+        for _ in range(101):
+            team.step(far, ball, opponents=[DEFENDER])
+    elif setup in ("opponent_on_kick_path", "opponent_on_pass", "action_timeout"):
+        if setup == "opponent_on_kick_path":
+            team = Team.of()
+            a = team.brains["attack-1"]
+            alone = {"attack-1": GETTER_SPOT, "attack-2": (-2000.0, -1500.0, 0.0)}
+            team.begin(alone, ball)
+            fence = a.election.fence
+            team.step(alone, ball, opponents=[(900.0, 0.0)], holding="attack-1")
+        elif setup == "opponent_on_pass":
+            near = {"attack-1": GETTER_SPOT, "attack-2": RECEIVER_SPOT}
+            team.step(near, ball, opponents=[DEFENDER])
+            team.step(near, ball, opponents=[DEFENDER, (150.0, 450.0)], holding="attack-1")
+        else:
+            near = {"attack-1": (-200.0, 0.0, math.pi), "attack-2": RECEIVER_SPOT}
+            for _ in range(102):
+                team.step(near, ball, opponents=[DEFENDER])
+                if team.sent(Abort):
+                    break
+    aborts = team.sent(Abort)
+    assert aborts, f"no abort; states {states(team)}"
+    assert (aborts[0].reason, aborts[0].fence) == (reason, fence)
+    # Everyone has left the aborted epoch (a new one may already have started).
+    assert all(b.reuse is None or b.reuse.fence != fence for b in team.brains.values())
+
+
+def test_wait_end_times_out_when_the_end_never_comes() -> None:
+    team = Team.of()
+    team.begin({"attack-1": GETTER_SPOT, "attack-2": (-2000.0, -1500.0, 0.0)}, (0.0, 0.0))
+    b = team.brains["attack-2"]
+    assert b.state == "WAIT_END"
+    # attack-1 goes quiet but stays present; attack-2 must not wait for ever.
+    team.cut.add(frozenset(("attack-1", "attack-2")))
+    for _ in range(251):
+        team.step({"attack-2": (-2000.0, -1500.0, 0.0)}, (0.0, 0.0))
+        b.on_liveliness("attack-1", True)
+    assert b.state in ("INITIAL", "ADAPT", "EXECUTE")
+
+
+def test_wait_at_pos_times_out() -> None:
+    team = Team.of(positioning="independent")
+    far = {"attack-1": (-900.0, 0.0, 0.0), "attack-2": RECEIVER_SPOT}
+    team.begin(far, (0.0, 0.0), opponents=[DEFENDER])
+    assert team.brains["attack-2"].state == "WAIT_AT_POS"
+    for _ in range(61):
+        team.step(far, (0.0, 0.0), opponents=[DEFENDER])
+        if team.sent(Abort):
+            break
+    assert team.sent(Abort)[0].reason == "timeout in WAIT_AT_POS"
