@@ -52,7 +52,7 @@ def test_an_opponent_within_40cm_ahead_is_dodged_diagonally() -> None:
         view((1000.0, 0.0, 0.0), (1192.5, 0.0), holding=True), [], [(1500.0, 50.0)]
     )
     assert command.action == "goto"
-    x, y, heading = command.target  # type: ignore[misc]
+    _, _, heading = command.target  # type: ignore[misc]
     # Opponent slightly left of the way: dodge to the right, 45 degrees.
     assert heading == pytest.approx(-math.pi / 4, abs=0.05)
     far = player.act(
