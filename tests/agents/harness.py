@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 from agents.cbr_attacker import CBRAttacker, Positioning
 from bus.messages import BallPercept, CoordinationMessage, Message, Percept, RobotReport
@@ -13,6 +14,7 @@ from cbr.fast import FastRetriever
 from cbr.loader import cases_from_text
 
 Point = tuple[float, float]
+C = TypeVar("C", bound=CoordinationMessage)
 
 
 def percept(
@@ -148,5 +150,5 @@ class Team:
         assert not self.log or all(not isinstance(m, CoordinationMessage) for m in self.log)
         self.step(poses, ball, **kw)  # type: ignore[arg-type]
 
-    def sent(self, kind: type[CoordinationMessage]) -> list[CoordinationMessage]:
+    def sent(self, kind: type[C]) -> list[C]:
         return [m for m in self.log if isinstance(m, kind)]
