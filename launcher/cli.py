@@ -18,6 +18,8 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("cases", "cbr.cli", "see, check and query the case base"),
     ("demo", "cbr.demo", "retrieve cases for a few sample problems and explain the choice"),
     ("router", "bus.router", "run a Zenoh router for the local launcher"),
+    ("sim", "field_sim.cli", "run the field simulator process over Zenoh"),
+    ("robot", "agents.cli", "run one robot: its brain over Zenoh"),
 )
 
 
