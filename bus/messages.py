@@ -168,6 +168,8 @@ class SimStatus(Message):
     playing: bool
     clock: str
     robots: tuple[str, ...] = field(default_factory=tuple)
+    # Lockstep: the robots whose command for the previous tick had not come by the timeout.
+    missed: tuple[str, ...] = field(default_factory=tuple)
 
 
 # --- team: beliefs and coordination (DESIGN.md §5) ----------------------------------------

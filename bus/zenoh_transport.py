@@ -168,12 +168,14 @@ class ZenohTransport:
         *,
         max_pending: int = DEFAULT_MAX_PENDING,
         express: bool = True,
+        block: bool = True,
     ) -> None:
         self.session = session
         self.stats = TransportStats()
         self._dispatch = Dispatcher(self.stats)
         self._inbox = SampleInbox(loop, max_pending, self._dispatch)
         self._express = express
+        self._congestion = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._owned: list[_Subscription | _Token] = []
         self._closed = False
@@ -188,17 +190,22 @@ class ZenohTransport:
         connect_timeout: float = 0.0,
         max_pending: int = DEFAULT_MAX_PENDING,
         express: bool = True,
+        block: bool = True,
     ) -> ZenohTransport:
         """Connect to the router at `endpoint` (retrying up to `connect_timeout` seconds).
 
         Deliveries go to `loop` (default: the running loop). `express` sends each message at
         once instead of batching it with the next ones: lower latency, which lockstep needs.
+        `block` waits for room in the session's send queue rather than dropping the message
+        after a millisecond (Zenoh's default): on a busy machine a burst of percepts
+        overflows that queue, and lockstep cannot afford to lose a command. Lost messages
+        are the chaos plan's business, not the transport's.
         """
         if loop is None:
             loop = asyncio.get_running_loop()
         config = session_config(mode, connect=(endpoint,), connect_timeout=connect_timeout)
         session = open_session(config, f"cannot connect to the router at {endpoint}")
-        return cls(session, loop, max_pending=max_pending, express=express)
+        return cls(session, loop, max_pending=max_pending, express=express, block=block)
 
     @property
     def closed(self) -> bool:
@@ -214,7 +221,9 @@ class ZenohTransport:
         publisher = self._publishers.get(key)
         if publisher is None:
             keys.check_key_expr(key, concrete=True)
-            publisher = self.session.declare_publisher(key, express=self._express)
+            publisher = self.session.declare_publisher(
+                key, express=self._express, congestion_control=self._congestion
+            )
             self._publishers[key] = publisher
         try:
             publisher.put(payload)

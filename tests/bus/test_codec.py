@@ -152,7 +152,8 @@ def _percept_body(**changes: Any) -> dict[str, Any]:
 
 
 def _with_bytes_key() -> dict[str | bytes, Any]:
-    body: dict[str | bytes, Any] = {**_percept_body()}
+    body: dict[str | bytes, Any] = {}
+    body.update(_percept_body().items())
     body[b"raw"] = 1
     return body
 

@@ -1,0 +1,127 @@
+"""`cbrsoccer sim` (also `python -m field_sim`): the simulator process on a Zenoh router.
+
+Prints one readiness line (`sim ready: match M, clock C, router R`) once it listens, runs
+until SIGTERM or SIGINT, closes its session and exits 0. A bad flag or scenario file is one
+line on stderr and exit status 2; a router that cannot be reached is one line and status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import logging
+import signal
+import sys
+
+from bus.errors import KeyExprError, TransportError
+from bus.keys import MatchKeys
+from bus.messages import ScenarioSpec
+from bus.zenoh_transport import DEFAULT_ENDPOINT, ZenohTransport, check_endpoint
+from field_sim.clock import CLOCK_MODES
+from field_sim.errors import FieldSimError
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not value > 0.0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of seconds")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must not be negative")
+    return value
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--router",
+        default=DEFAULT_ENDPOINT,
+        metavar="ENDPOINT",
+        help=f"the Zenoh router to connect to (default {DEFAULT_ENDPOINT})",
+    )
+    parser.add_argument(
+        "--match",
+        default="local",
+        metavar="NAME",
+        help="the match whose keys to use (default local)",
+    )
+    parser.add_argument(
+        "--clock",
+        choices=CLOCK_MODES,
+        default="lockstep",
+        help="lockstep: wait for every present robot's command; "
+        "realtime: 10 Hz wall clock (default lockstep)",
+    )
+    parser.add_argument(
+        "--scenario",
+        metavar="N|FILE",
+        help="reset to scenario 1-4 or a TOML file and play at once (no referee needed)",
+    )
+    parser.add_argument("--seed", type=_seed, default=0, help="seed of that reset (default 0)")
+    parser.add_argument(
+        "--step-timeout",
+        type=_seconds,
+        default=0.2,
+        metavar="SECONDS",
+        help="lockstep: longest wait for the robots' commands (default 0.2)",
+    )
+    parser.add_argument(
+        "--connect-timeout",
+        type=_seconds,
+        default=10.0,
+        metavar="SECONDS",
+        help="how long to keep trying to reach the router (default 10)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    # The heavy imports (pymunk) wait until a command really runs.
+    from field_sim.scenarios import load_scenario
+
+    try:
+        keys = MatchKeys(args.match)
+        check_endpoint(args.router)
+        scenario = None if args.scenario is None else load_scenario(args.scenario)
+    except (KeyExprError, TransportError, FieldSimError) as error:
+        print(f"sim: {error}", file=sys.stderr)
+        return 2
+    logging.basicConfig(level=logging.WARNING, format="sim: %(name)s: %(message)s")
+    return asyncio.run(_serve(args, keys, scenario))
+
+
+async def _serve(args: argparse.Namespace, keys: MatchKeys, scenario: ScenarioSpec | None) -> int:
+    from field_sim.process import SimSettings, SimulatorProcess
+    from field_sim.world import FieldSimulator
+
+    loop = asyncio.get_running_loop()
+    stop = asyncio.Event()
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        loop.add_signal_handler(signum, stop.set)
+    try:
+        transport = await asyncio.to_thread(
+            ZenohTransport.open, args.router, loop=loop, connect_timeout=args.connect_timeout
+        )
+    except TransportError as error:
+        print(f"sim: {error}", file=sys.stderr)
+        return 1
+    try:
+        settings = SimSettings(
+            clock=args.clock, step_timeout=args.step_timeout, autostart=scenario, seed=args.seed
+        )
+        process = SimulatorProcess(transport, keys, FieldSimulator(), settings)
+        process.open()
+        ready = f"sim ready: match {keys.match}, clock {args.clock}, router {args.router}"
+        print(ready, flush=True)
+        await process.run(stop)
+    finally:
+        transport.close()
+    return 0

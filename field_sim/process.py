@@ -1,0 +1,282 @@
+"""The simulator process: the core FieldSimulator on the bus (DESIGN.md §1, §7).
+
+Inputs: the referee's TrialControl on `referee/control` (reset: rebuild the world from the
+scenario and seed, and pause; start: play; stop: pause), every robot's MotorCommand on
+`sim/cmd/<robot>`, and the robots' liveliness tokens under `team/*/alive/**`. Outputs, each
+tick: every robot's Percept on `sim/percept/<robot>`, a SimStatus on `sim/status`, and the
+tick's SimEvents on `sim/event`.
+
+Playing, a tick is: publish tick k's percepts and status, wait (lockstep: for every
+present robot's command for tick k, at most `step_timeout` of wall time; realtime: for
+the next control period of the wall clock), step the core with the newest command of each
+robot that sent one (a robot that did not keeps doing its last command), publish the
+events. In lockstep with no robot present there is nobody to wait for, and the ticks
+follow the wall clock as in realtime rather than racing through the trial. Paused, or
+before the first reset, the process still publishes its status (and, once there is a
+world, the percepts marked not playing) every control period, so that others can see it.
+
+A robot that disappears (its token goes: killed, hung past its lease, closed) is no longer
+waited for, from that moment. Garbage on the bus is dropped by the transport; commands
+the world cannot execute and controls that make no sense are dropped here, counted and
+logged once per kind: nothing a message says can stop the simulator.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import logging
+from collections import Counter
+from collections.abc import Callable
+
+from bus.errors import KeyExprError
+from bus.keys import MatchKeys
+from bus.messages import (
+    MotorCommand,
+    ScenarioSpec,
+    SimEvent,
+    SimEventKind,
+    SimStatus,
+    TrialControl,
+)
+from bus.transport import Transport
+from field_sim import geometry
+from field_sim.clock import ClockMode, Presence, TickBarrier, WallPacer
+from field_sim.errors import FieldSimError
+from field_sim.motion import command_problem
+from field_sim.percepts import SIMULATOR_NAME
+from field_sim.world import FieldSimulator
+
+log = logging.getLogger("field_sim.process")
+
+
+@dataclasses.dataclass(frozen=True)
+class SimSettings:
+    clock: ClockMode = "lockstep"
+    step_timeout: float = 0.2
+    period: float = geometry.CONTROL_PERIOD
+    # Without a referee: reset to this scenario at start-up and play at once.
+    autostart: ScenarioSpec | None = None
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.step_timeout > 0.0:
+            raise ValueError(f"step_timeout must be positive, got {self.step_timeout}")
+
+
+class SimulatorProcess:
+    """The core behind its bus interface. `await run(stop)` until `stop` is set."""
+
+    def __init__(
+        self,
+        transport: Transport,
+        keys: MatchKeys,
+        core: FieldSimulator,
+        settings: SimSettings,
+        *,
+        clock: Callable[[], float] | None = None,
+    ) -> None:
+        self.transport = transport
+        self.keys = keys
+        self.core = core
+        self.settings = settings
+        self.playing = False
+        self.rejected: Counter[str] = Counter()
+        self._now = clock or asyncio.get_running_loop().time
+        self._presence = Presence()
+        self._barrier = TickBarrier()
+        self._pacer = WallPacer(settings.period)
+        self._has_world = False
+        self._opened = False
+        # Bumped by every reset, start and stop, so a wait knows its tick was overtaken.
+        self._generation = 0
+        self._wake = asyncio.Event()
+        self._stop = asyncio.Event()
+        self._missed: tuple[str, ...] = ()
+        self._logged: set[str] = set()
+        self._percept_keys: dict[str, str] = {}
+
+    # --- the loop ----------------------------------------------------------------------
+
+    def open(self) -> None:
+        """Declare the subscriptions (and, with `autostart`, reset and play); idempotent."""
+        if self._opened:
+            return
+        self._opened = True
+        self.transport.subscribe(self.keys.referee_control, self._on_control, TrialControl)
+        self.transport.subscribe(self.keys.cmd_all, self._on_command, MotorCommand)
+        self.transport.subscribe_liveliness(self.keys.alive_all(), self._on_liveliness)
+        if self.settings.autostart is not None:
+            self._reset(self.settings.autostart, self.settings.seed, trial=0)
+            self._start()
+
+    async def run(self, stop: asyncio.Event) -> None:
+        self.open()
+        self._stop = stop
+        watcher = asyncio.ensure_future(self._wake_on_stop())
+        try:
+            while not stop.is_set():
+                if self.playing:
+                    await self._play_one_tick()
+                else:
+                    await self._idle()
+        finally:
+            watcher.cancel()
+
+    async def _wake_on_stop(self) -> None:
+        await self._stop.wait()
+        self._wake.set()
+
+    async def _idle(self) -> None:
+        self._publish_view(self._present_robots())
+        await self._wait_until(lambda: False, self._now() + self.settings.period)
+
+    async def _play_one_tick(self) -> None:
+        generation = self._generation
+        tick = self.core.tick
+        lockstep = self.settings.clock == "lockstep"
+        expected = self._present_robots() if lockstep else frozenset()
+        self._barrier.open(tick, expected)
+        self._publish_view(self._present_robots() if not lockstep else expected)
+        if expected:
+            await self._wait_until(
+                lambda: self._barrier.complete, self._now() + self.settings.step_timeout
+            )
+            self._missed = tuple(sorted(self._barrier.waiting_for))
+        else:
+            await self._wait_until(lambda: False, self._pacer.deadline(self._now()))
+            self._missed = ()
+        if generation != self._generation or self._stop.is_set() or not self.playing:
+            return  # a reset, start or stop came in while waiting: this tick is void
+        for event in self.core.step(self._barrier.take()):
+            self.transport.publish(self.keys.sim_event, event)
+
+    async def _wait_until(self, condition: Callable[[], bool], deadline: float) -> None:
+        """Until `condition()`, a control change, stop, or the (wall) `deadline`."""
+        generation = self._generation
+        while not condition() and generation == self._generation and not self._stop.is_set():
+            remaining = deadline - self._now()
+            if remaining <= 0.0:
+                return
+            self._wake.clear()
+            try:
+                await asyncio.wait_for(self._wake.wait(), remaining)
+            except TimeoutError:
+                return
+
+    def _publish_view(self, waiting_for: frozenset[str]) -> None:
+        core = self.core
+        if self._has_world:
+            for robot in core.robots:
+                percept = core.percept(robot)
+                if not self.playing and percept.playing:
+                    percept = dataclasses.replace(percept, playing=False)
+                self.transport.publish(self._percept_key(robot), percept)
+        status = SimStatus(
+            sender=SIMULATOR_NAME,
+            time=core.time,
+            tick=core.tick,
+            trial=core.trial,
+            playing=self.playing,
+            clock=self.settings.clock,
+            robots=tuple(sorted(waiting_for)),
+            missed=self._missed,
+        )
+        self.transport.publish(self.keys.sim_status, status)
+
+    def _percept_key(self, robot: str) -> str:
+        key = self._percept_keys.get(robot)
+        if key is None:
+            key = self._percept_keys[robot] = self.keys.percept(robot)
+        return key
+
+    def _present_robots(self) -> frozenset[str]:
+        robots = self.core.robots if self._has_world else ()
+        return frozenset(robot for robot in robots if robot in self._presence)
+
+    # --- inputs ------------------------------------------------------------------------
+
+    def _on_command(self, key: str, command: MotorCommand) -> None:
+        robot = key.rsplit("/", 1)[-1]
+        if not self._has_world or robot not in self.core.robots:
+            self._reject("unknown_robot", f"a command for {robot!r}, not a robot of this world")
+            return
+        problem = command_problem(command)
+        if problem is not None:
+            self._reject("bad_command", f"a command for {robot} the world cannot run: {problem}")
+            return
+        if not self._barrier.offer(robot, command, self.core.tick):
+            self._reject("stale_command", f"{robot}'s command for tick {command.tick} is stale")
+            return
+        if self._barrier.complete:
+            self._wake.set()
+
+    def _on_liveliness(self, key: str, alive: bool) -> None:
+        try:
+            token = self.keys.parse_alive(key)
+        except KeyExprError as error:
+            self._reject("bad_token", str(error))
+            return
+        if self._presence.change(token.robot, token.incarnation, alive) and not alive:
+            self._barrier.leave(token.robot)
+            log.info("%s left", token.robot)
+            self._wake.set()
+
+    def _on_control(self, key: str, control: TrialControl) -> None:
+        if control.command == "reset":
+            scenario = control.scenario or self.settings.autostart
+            if scenario is None:
+                self._reject("bad_control", f"reset of trial {control.trial} without a scenario")
+                return
+            self._reset(scenario, control.seed, control.trial)
+        elif not self._has_world or control.trial != self.core.trial:
+            where = f"trial {self.core.trial}" if self._has_world else "no trial yet"
+            self._reject("bad_control", f"{control.command} of trial {control.trial} ({where})")
+        elif control.command == "start":
+            self._start()
+        else:
+            self._pause()
+
+    def _reset(self, scenario: ScenarioSpec, seed: int, trial: int) -> None:
+        try:
+            events = self.core.reset(scenario, seed, trial)
+        except FieldSimError as error:
+            self._reject("bad_control", f"reset of trial {trial} refused: {error}")
+            return
+        self._has_world = True
+        self._barrier.clear()
+        self._missed = ()
+        self.playing = False
+        self._changed()
+        for event in events:
+            self.transport.publish(self.keys.sim_event, event)
+
+    def _start(self) -> None:
+        if not self.playing:
+            self.playing = True
+            self._pacer.restart()
+            self._changed()
+            self._publish_event("start")
+
+    def _pause(self) -> None:
+        if self.playing:
+            self.playing = False
+            self._changed()
+            self._publish_event("stop")
+
+    def _changed(self) -> None:
+        self._generation += 1
+        self._wake.set()
+
+    def _publish_event(self, kind: SimEventKind) -> None:
+        core = self.core
+        event = SimEvent(
+            sender=SIMULATOR_NAME, time=core.time, tick=core.tick, trial=core.trial, kind=kind
+        )
+        self.transport.publish(self.keys.sim_event, event)
+
+    def _reject(self, reason: str, detail: str) -> None:
+        self.rejected[reason] += 1
+        if reason not in self._logged:
+            self._logged.add(reason)
+            log.warning("dropped %s (further ones are only counted)", detail)
