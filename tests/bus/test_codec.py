@@ -76,7 +76,7 @@ def test_the_registry_holds_every_message_class_with_a_type() -> None:
 
 
 @pytest.mark.parametrize("cls", MESSAGE_CLASSES, ids=[cls.TYPE for cls in MESSAGE_CLASSES])
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(data=st.data())
 def test_round_trip(cls: type[Message], data: st.DataObject) -> None:
     message = data.draw(record_strategy(cls))
@@ -232,14 +232,14 @@ def test_garbage_is_refused_with_one_line(data: bytes, reason: str, message: str
     assert "\n" not in str(raised.value)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(data=st.binary(max_size=200))
 def test_random_bytes_never_escape_as_another_exception(data: bytes) -> None:
     with contextlib.suppress(DecodeError):
         codec.decode(data)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 @given(
     body=st.dictionaries(
         st.sampled_from(["sender", "time", "tick", "action", "vx", "target", "kick", "x"]),

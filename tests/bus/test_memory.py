@@ -11,6 +11,7 @@ from bus.errors import KeyExprError, TransportError
 from bus.keys import MatchKeys
 from bus.memory import MemoryBus, MemoryTransport
 from bus.messages import Message, MotorCommand, SimStatus
+from bus.transport import Transport
 
 K = MatchKeys("m")
 
@@ -233,3 +234,11 @@ def test_messages_go_through_the_codec() -> None:
     transport.publish(K.sim_status, status)
     assert delivered == [codec.decode(codec.encode(status))]
     assert delivered[0] is not status
+
+
+def test_the_memory_transport_is_a_transport() -> None:
+    # mypy checks the assignment; at run time it must at least have the whole interface.
+    transport: Transport = MemoryBus().transport()
+    for name in ("publish", "publish_raw", "subscribe", "declare_liveliness",
+                 "subscribe_liveliness", "close", "stats"):  # fmt: skip
+        assert hasattr(transport, name)

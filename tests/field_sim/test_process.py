@@ -121,6 +121,7 @@ def rig_fixture(**settings: Any) -> Callable[[], AsyncIterator[Rig]]:
 
 lockstep = pytest.fixture(rig_fixture(autostart=SCENARIO, step_timeout=5.0))
 lockstep_quick = pytest.fixture(rig_fixture(autostart=SCENARIO, step_timeout=0.01))
+lockstep_alone = pytest.fixture(rig_fixture(autostart=SCENARIO, step_timeout=5.0, period=0.01))
 realtime = pytest.fixture(rig_fixture(autostart=SCENARIO, clock="realtime", period=0.01))
 refereed = pytest.fixture(rig_fixture(step_timeout=5.0, period=0.01))
 
@@ -163,10 +164,10 @@ async def test_a_robot_that_leaves_is_not_waited_for(lockstep: Rig) -> None:
     assert after.missed == ()
 
 
-async def test_nobody_present_follows_the_wall_clock(realtime: Rig) -> None:
-    first = await realtime.watch.status()
-    later = await realtime.watch.status(lambda s: s.tick == first.tick + 5)
-    assert later.clock == "realtime" and later.playing
+async def test_lockstep_with_nobody_present_follows_the_wall_clock(lockstep_alone: Rig) -> None:
+    first = await lockstep_alone.watch.status()
+    later = await lockstep_alone.watch.status(lambda s: s.tick == first.tick + 5)
+    assert (later.clock, later.playing, later.robots, later.missed) == ("lockstep", True, (), ())
 
 
 async def test_realtime_applies_the_newest_command(realtime: Rig) -> None:
@@ -329,9 +330,17 @@ async def test_the_referee_drives_the_real_process(services: Services) -> None:
         moving = await watch.status(lambda s: s.playing and s.tick >= 2)
         assert moving.clock == "realtime"
         watcher.publish_raw(K.referee_control, b"garbage")
-        await watch.status(lambda s: s.tick >= moving.tick + 1)
+        # Same session, same key: the sim handles the stop after the garbage.
+        watcher.publish(K.referee_control, TrialControl("referee", 0.0, "stop", 2))
+        assert (await watch.event("stop")).trial == 2
     finally:
         watcher.close()
+    sim.signal(signal.SIGINT)
+    assert sim.wait() == 0
+    assert sim.stderr() == (
+        "sim: bus: dropped a message on cbrsoccer/t/referee/control (not_msgpack): "
+        "not msgpack: extra bytes after the message\n"
+    )
 
 
 def run_sim(*args: str) -> subprocess.CompletedProcess[str]:
