@@ -187,7 +187,9 @@ class CBRAttacker:
         for belief in self.mates.teammates(view.time):
             team[belief.robot] = (belief.pose[0], belief.pose[1])
         opponents = tuple((o.x, o.y) for o in self._opponents())
-        problem = Problem.of(self.defending, view.ball, team, opponents)
+        # A rolling ball is judged where it will stop: the case must fit the ball it gets.
+        ball = skills.ball_rest(view)
+        problem = Problem.of(self.defending, ball, team, opponents)
         result = self.retriever.retrieve(problem)
         if result.retrieved is None:
             return  # default behaviour now, a new retrieval at the next tick
@@ -195,7 +197,7 @@ class CBRAttacker:
             RoleAssignment(robot, role, *result.adapted[robot])
             for robot, role in sorted(result.correspondence.items())
         )
-        message = self._send(CaseAssigned, case_id=result.retrieved.id, ball=view.ball, roles=roles)
+        message = self._send(CaseAssigned, case_id=result.retrieved.id, ball=ball, roles=roles)
         self._apply_case(message, view.time)
 
     # --- coordination messages --------------------------------------------------------
@@ -286,9 +288,9 @@ class CBRAttacker:
             return
         played = reuse.ball_played or any(m.has_ball for m in self._mates(view))
         if self.state in ("ADAPT", "WAIT_AT_POS") and not played and reuse.play is not None:
-            anchor = reuse.play.anchor
-            if math.dist(view.ball, anchor) > BALL_DRIFT:
-                self._abort(f"ball {math.dist(view.ball, anchor):.0f} mm from the case's")
+            drift = math.dist(skills.ball_rest(view), reuse.play.anchor)
+            if drift > BALL_DRIFT:
+                self._abort(f"ball {drift:.0f} mm from the case's")
 
     def _start_if_ready(self, now: float) -> None:
         reuse = self.reuse

@@ -39,10 +39,12 @@ ACTION_TIMEOUT: Mapping[str, float] = {
     "wait": 1.0,
     "dribble": 12.0,
 }
-# The passer waits (holding the ball) for the receiver to be this near its adapted position,
-# but no longer than RECEIVER_PATIENCE: dependent positioning starts it before it arrives.
+# The passer waits (holding the ball) for the receiver to be this near its adapted position
+# (dependent positioning starts it before it arrives), unless an opponent comes this close
+# to the ball or the wait passes RECEIVER_PATIENCE: then it passes to where the receiver is.
 RECEIVER_NEAR = 250.0
-RECEIVER_PATIENCE = 2.5
+RECEIVER_PATIENCE = 3.5
+PRESSURE_RADIUS = 700.0
 # Once the pass is on its way, the receiver goes for the ball when it is this slow or near.
 RECEIVE_SPEED = 250.0
 RECEIVE_NEAR = 350.0
@@ -185,13 +187,21 @@ class SequenceExecutor:
         target = teammates.get(receiver)
         if target is None:
             return Outcome(skills.stand(view), abort=f"receiver {receiver} unknown")
-        distance = min(max(math.dist(view.ball, target), PASS_MIN_DISTANCE), PASS_MAX_DISTANCE)
-        direction = skills.heading_to(view.ball, target)
-        waiting = view.time - self.action_started < RECEIVER_PATIENCE
+        pressed = any(math.dist(o, view.ball) < PRESSURE_RADIUS for o in opponents)
+        waiting = not pressed and view.time - self.action_started < RECEIVER_PATIENCE
         post = self.play.adapted.get(receiver)
         if waiting and post is not None and math.dist(target, post) > RECEIVER_NEAR:
-            return Outcome(skills.turn_to(view, direction))
-        if _blocked(kick_segment("pass", view.ball, direction, distance), opponents) is not None:
+            return Outcome(skills.turn_to(view, skills.heading_to(view.ball, target)))
+        # At the receiver where it is; if that way is shut, lead it to where it is going.
+        for aim in (target, post):
+            if aim is None:
+                continue
+            distance = min(max(math.dist(view.ball, aim), PASS_MIN_DISTANCE), PASS_MAX_DISTANCE)
+            direction = skills.heading_to(view.ball, aim)
+            if _blocked(kick_segment("pass", view.ball, direction, distance), opponents) is None:
+                target = aim
+                break
+        else:
             return Outcome(skills.stand(view), abort=f"opponent on the pass to {receiver}")
         command = skills.aim_and_kick(view, "pass", direction, distance)
         outcome = Outcome(command)

@@ -119,7 +119,11 @@ class ReactivePlayer:
                     dodge.start[1] + (DODGE_STEP + 100) * math.sin(dodge.heading),
                 )
                 return skills.go_to(view, skills.clamp_to_field(target, 200.0), dodge.heading)
-        return skills.aim_and_kick(view, "forward", to_goal)
+            if self._threat(view, opponents, to_goal) is not None:
+                # Still blocked after the dodge: kick past the opponent along the diagonal.
+                return skills.aim_and_kick(view, "forward", dodge.heading)
+        aim = skills.shot_target(view.ball, opponents, self.defending)
+        return skills.aim_and_kick(view, "forward", skills.heading_to(view.ball, aim))
 
     def _threat(self, view: View, opponents: Sequence[Point], to_goal: float) -> Point | None:
         """The nearest opponent within OPPONENT_RADIUS of the ball and ahead of it."""

@@ -6,10 +6,12 @@ MotorCommand; none keeps state, so a brain can switch skills at any tick.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from bus.messages import MotorAction, MotorCommand, Percept
 from field_sim.geometry import (
+    BALL_DECELERATION,
     FIELD_HALF_X,
     FIELD_HALF_Y,
     GRAB_REACH,
@@ -30,6 +32,8 @@ GRAB_DISTANCE = GRAB_REACH * 0.6
 # Approaching from the wrong side, first go round to this far behind the ball.
 BEHIND_MARGIN = 260.0
 TURN_GAIN = 3.0
+# Where in the goal mouth a shot may aim (the posts are at +-400).
+SHOT_AIMS = (-280.0, -140.0, 0.0, 140.0, 280.0)
 
 
 @dataclass(frozen=True)
@@ -83,6 +87,36 @@ def heading_to(origin: Point, target: Point) -> float:
 def goal_centre(defending: Goal) -> Point:
     """The centre of the goal a team attacks."""
     return (attack_sign(defending) * FIELD_HALF_X, 0.0)
+
+
+def ball_rest(view: View) -> Point:
+    """Where the ball will stop if nobody touches it (it slows at a constant rate)."""
+    vx, vy = view.ball_velocity
+    speed = math.hypot(vx, vy)
+    if view.holding or speed < 1.0:
+        return view.ball
+    roll = speed * speed / (2.0 * BALL_DECELERATION)
+    return (view.ball[0] + vx / speed * roll, view.ball[1] + vy / speed * roll)
+
+
+def shot_target(ball: Point, opponents: Sequence[Point], defending: Goal) -> Point:
+    """The point of the attacked goal mouth farthest from any opponent in the way."""
+    gx = attack_sign(defending) * FIELD_HALF_X
+    best: tuple[float, float, Point] | None = None
+    for y in SHOT_AIMS:
+        target = (gx, y)
+        length = math.dist(ball, target)
+        ux, uy = (target[0] - ball[0]) / length, (target[1] - ball[1]) / length
+        clearance = math.inf
+        for ox, oy in opponents:
+            along = (ox - ball[0]) * ux + (oy - ball[1]) * uy
+            if 0.0 < along < length:
+                clearance = min(clearance, abs(-(ox - ball[0]) * uy + (oy - ball[1]) * ux))
+        key = (min(clearance, 1e6), -abs(y), target)
+        if best is None or key[:2] > best[:2]:
+            best = key
+    assert best is not None
+    return best[2]
 
 
 def clamp_to_field(point: Point, margin: float = 100.0) -> Point:

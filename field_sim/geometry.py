@@ -47,6 +47,9 @@ HOLD_DISTANCE: Final = ROBOT_LENGTH / 2 + BALL_RADIUS
 # A grab reaches a ball whose centre is within this distance of the hold point.
 GRAB_REACH: Final = 90.0
 GRAB_FAILURE_PROBABILITY: Final = 0.15
+# A grab at a ball another robot holds takes it only this often: a held ball sits under the
+# holder's chin, and a robot cannot simply pull it away.
+STEAL_PROBABILITY: Final = 0.3
 
 CONTROL_PERIOD: Final = 0.1
 PHYSICS_SUBSTEP: Final = 0.01

@@ -61,14 +61,18 @@ class FieldSimulator:
         self,
         *,
         grab_failure_probability: float = geometry.GRAB_FAILURE_PROBABILITY,
+        steal_probability: float = geometry.STEAL_PROBABILITY,
         noise: NoiseModel | None = None,
         kick_model: KickModel | None = None,
     ) -> None:
-        if not 0.0 <= grab_failure_probability <= 1.0:
-            raise FieldSimError(
-                f"grab_failure_probability must be in [0, 1], got {grab_failure_probability}"
-            )
+        for name, value in (
+            ("grab_failure_probability", grab_failure_probability),
+            ("steal_probability", steal_probability),
+        ):
+            if not 0.0 <= value <= 1.0:
+                raise FieldSimError(f"{name} must be in [0, 1], got {value}")
         self._grab_failure_probability = grab_failure_probability
+        self._steal_probability = steal_probability
         self._noise = noise
         self._kick_model = kick_model if kick_model is not None else KickModel()
         self._scenario: ScenarioSpec | None = None
@@ -290,6 +294,11 @@ class FieldSimulator:
             self._emit("grab_failed", robot=robot.name, x=bx, y=by, detail="slipped")
             return
         previous = self._holder
+        if previous is not None and self._grab_rng.random() >= self._steal_probability:
+            self._emit(
+                "grab_failed", robot=robot.name, x=bx, y=by, detail=f"{previous.name} holds it"
+            )
+            return
         if previous is None:
             field.space.remove(field.ball, field.ball_shape)
         else:

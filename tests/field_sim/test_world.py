@@ -270,7 +270,7 @@ def test_another_robot_can_take_a_held_ball() -> None:
             StartPose("defend-1", -1000.0 + 2 * geometry.HOLD_DISTANCE, 0.0, math.pi),
         ),
     )
-    sim = FieldSimulator(grab_failure_probability=0.0)
+    sim = FieldSimulator(grab_failure_probability=0.0, steal_probability=1.0)
     sim.reset(spec, 1)
     sim.step({ROBOT: command("grab")})
     events = sim.step({"defend-1": command("grab", "defend-1")})
@@ -530,3 +530,26 @@ def test_exact_kick_model_can_be_injected() -> None:
     ball = sim.snapshot().ball
     assert ball.vy == 0.0
     assert ball.vx == pytest.approx(KickModel().launch_speed(1800.0) - 8.0 * 10)
+
+
+def test_a_held_ball_is_taken_only_with_the_steal_probability() -> None:
+    spec = ScenarioSpec(
+        "steal",
+        (-1000.0 + geometry.HOLD_DISTANCE, 0.0),
+        (
+            StartPose(ROBOT, -1000.0, 0.0, 0.0),
+            StartPose("defend-1", -1000.0 + 2 * geometry.HOLD_DISTANCE, 0.0, math.pi),
+        ),
+    )
+    p, n, taken = 0.3, 1000, 0
+    for seed in range(n):
+        sim = FieldSimulator(grab_failure_probability=0.0, steal_probability=p)
+        sim.reset(spec, seed)
+        sim.step({ROBOT: command("grab")})
+        events = sim.step({"defend-1": command("grab", "defend-1")})
+        taken += sim.holder == "defend-1"
+        if sim.holder == ROBOT:
+            assert ("grab_failed", "defend-1", "attack-1 holds it") in [
+                (e.kind, e.robot, e.detail) for e in events
+            ]
+    assert abs(taken / n - p) <= 4 * math.sqrt(p * (1 - p) / n)
