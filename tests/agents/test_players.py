@@ -8,7 +8,7 @@ import pytest
 
 from agents.opponents import defender_region, goalie_region
 from agents.reactive import Mate, ReactivePlayer
-from agents.skills import View
+from agents.skills import View, shot_target
 from field_sim.scenarios import load_scenario
 from launcher.inprocess import InProcessTrial, make_brains
 from tests.agents.harness import percept
@@ -41,9 +41,15 @@ def test_a_robot_whose_teammate_has_the_ball_backs_up_once_per_possession() -> N
 def test_with_the_ball_and_the_way_clear_it_shoots_at_the_goal() -> None:
     player = ReactivePlayer()
     command = player.act(
-        view((1000.0, 0.0, 0.0), (1192.5, 0.0), holding=True), [], [(2450.0, 900.0)]
+        view((1000.0, 0.0, 0.0), (1192.5, 0.0), holding=True), [], [(-2000.0, 0.0)]
     )
     assert command.action == "kick" and command.kick == "forward"
+
+
+def test_it_shoots_at_the_side_of_the_goal_away_from_the_goalie() -> None:
+    assert shot_target((1200.0, 0.0), [(2450.0, 100.0)], "yellow") == (2700.0, -280.0)
+    assert shot_target((1200.0, 0.0), [(2450.0, -60.0)], "yellow") == (2700.0, 280.0)
+    assert shot_target((-1200.0, 0.0), [], "cyan") == (-2700.0, 0.0)
 
 
 def test_an_opponent_within_40cm_ahead_is_dodged_diagonally() -> None:
@@ -65,7 +71,8 @@ def test_opponents_farther_than_40cm_are_ignored() -> None:
     command = ReactivePlayer().act(
         view((1000.0, 0.0, 0.0), (1192.5, 0.0), holding=True), [], [(1700.0, 0.0)]
     )
-    assert command.action == "kick"
+    # No dodge: it turns to shoot past the opponent (aiming beside it), then kicks.
+    assert command.action == "walk" and command.omega != 0.0
 
 
 @pytest.mark.parametrize(
