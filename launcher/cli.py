@@ -20,6 +20,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("router", "bus.router", "run a Zenoh router for the local launcher"),
     ("sim", "field_sim.cli", "run the field simulator process over Zenoh"),
     ("robot", "agents.cli", "run one robot: its brain over Zenoh"),
+    ("scoreboard", "referee.cli", "the referee's scoreboard over a database"),
 )
 
 

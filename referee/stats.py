@@ -1,0 +1,44 @@
+"""The few statistics the scoreboard needs: proportions with their interval, mean and spread."""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Sequence
+from typing import Final
+
+# The two-sided 95% quantile of the standard normal distribution (1.959963984540054).
+Z95: Final = statistics.NormalDist().inv_cdf(0.975)
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a proportion, as fractions in [0, 1].
+
+    Unlike p ± z·sqrt(p(1-p)/n) it stays inside [0, 1] and is not empty at 0 or n successes,
+    which matters for the rare outcomes of a few hundred trials. The bounds are clamped to
+    contain the point estimate exactly, whatever the rounding at 0 and n.
+    """
+    if trials <= 0:
+        raise ValueError(f"a proportion needs at least one trial, got {trials}")
+    if not 0 <= successes <= trials:
+        raise ValueError(f"successes must be between 0 and {trials}, got {successes}")
+    p = successes / trials
+    z2 = z * z
+    scale = 1.0 + z2 / trials
+    centre = (p + z2 / (2.0 * trials)) / scale
+    half = z / scale * math.sqrt(p * (1.0 - p) / trials + z2 / (4.0 * trials * trials))
+    return max(0.0, min(p, centre - half)), min(1.0, max(p, centre + half))
+
+
+def mean_and_std(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and sample standard deviation (n - 1); the deviation of one value is 0."""
+    if not values:
+        raise ValueError("the mean of no values is undefined")
+    mean = statistics.fmean(values)
+    std = statistics.stdev(values) if len(values) > 1 else 0.0
+    return mean, std
+
+
+def percent(part: float, whole: float) -> float:
+    """100·part/whole, and 0 when the whole is 0 (no back-ups at all is 0% each, not NaN)."""
+    return 100.0 * part / whole if whole else 0.0

@@ -1,0 +1,375 @@
+"""The referee's results: one SQLite file of runs and their trials.
+
+Each trial is one transaction, so a referee killed at any moment has lost nothing it had
+recorded, and a restarted one asks `recorded()` which trials to skip. The file is in WAL
+mode with a busy timeout: a scoreboard (a read-only connection) reads while a referee
+writes, and several experiment workers can write to the same file. `PRAGMA user_version`
+is the schema version; a file with another schema, or no schema of ours, is refused with
+one line and left as it was.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from types import MappingProxyType, TracebackType
+from typing import Final
+
+from referee.errors import RefereeError
+from referee.records import RecordError, TrialRecord
+
+SCHEMA_VERSION: Final = 1
+# How long a writer waits for another writer's transaction before giving up (seconds).
+BUSY_TIMEOUT: Final = 30.0
+MEMORY: Final = ":memory:"
+
+_SCHEMA: Final = """
+CREATE TABLE runs (
+    id INTEGER PRIMARY KEY,
+    name TEXT NOT NULL UNIQUE,
+    seed INTEGER NOT NULL,
+    settings TEXT NOT NULL,
+    started TEXT NOT NULL,
+    finished TEXT
+);
+CREATE TABLE trials (
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    scenario TEXT NOT NULL,
+    approach TEXT NOT NULL,
+    number INTEGER NOT NULL,
+    seed INTEGER NOT NULL,
+    outcome TEXT NOT NULL,
+    duration REAL NOT NULL,
+    defender_possession INTEGER NOT NULL,
+    backups TEXT NOT NULL,
+    single_cases INTEGER NOT NULL,
+    multiple_cases INTEGER NOT NULL,
+    aborts INTEGER NOT NULL,
+    detail TEXT NOT NULL,
+    recorded_at TEXT NOT NULL,
+    UNIQUE (run_id, scenario, approach, number)
+);
+"""
+_TABLES: Final = {
+    "runs": ("id", "name", "seed", "settings", "started", "finished"),
+    "trials": (
+        "run_id", "scenario", "approach", "number", "seed", "outcome", "duration",
+        "defender_possession", "backups", "single_cases", "multiple_cases", "aborts",
+        "detail", "recorded_at",
+    ),
+}  # fmt: skip
+_TRIAL_COLUMNS: Final = ", ".join(_TABLES["trials"][1:-1])
+_INT64_MAX: Final = 2**63 - 1
+
+Clock = Callable[[], datetime]
+
+
+def utc_now() -> datetime:
+    return datetime.now(UTC)
+
+
+class StoreError(RefereeError):
+    """A database that cannot be opened, read or written as ours (one line, names the file)."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """A named series of trials with one seed; `finished` is None while it goes on."""
+
+    id: int
+    name: str
+    seed: int
+    settings: Mapping[str, object]
+    started: str
+    finished: str | None
+
+
+class Store:
+    """One open results database. Use `Store.open`; close it (or use it in a `with`)."""
+
+    def __init__(self, connection: sqlite3.Connection, where: str, clock: Clock) -> None:
+        self._db = connection
+        self.where = where
+        self._clock = clock
+
+    @classmethod
+    def open(
+        cls,
+        path: str | Path,
+        *,
+        create: bool = True,
+        readonly: bool = False,
+        clock: Clock = utc_now,
+    ) -> Store:
+        """Open `path` (or `:memory:`). create=False: the database must exist and be ours.
+
+        readonly: open it through a `mode=ro` URI, which never creates or changes the file.
+        """
+        where = str(path)
+        create = create and not readonly
+        if where != MEMORY and Path(where).is_dir():
+            raise StoreError(f"{where} is a directory, not a database")
+        if where != MEMORY and not create and not Path(where).exists():
+            raise StoreError(f"no database at {where}")
+        try:
+            connection = _connect(where, create=create, readonly=readonly)
+        except sqlite3.Error as error:
+            raise StoreError(f"cannot open {where}: {error}") from None
+        store = cls(connection, where, clock)
+        try:
+            store._prepare(create=create)
+        except BaseException:
+            connection.close()
+            raise
+        return store
+
+    def close(self) -> None:
+        self._db.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        error: BaseException | None,
+        trace: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    # --- runs ---------------------------------------------------------------------------
+
+    def start_run(self, name: str, *, seed: int, settings: Mapping[str, object]) -> Run:
+        """A new run, or the run of that name to resume if it has the same seed."""
+        if not isinstance(name, str) or not name.strip():
+            raise StoreError(f"a run name must be a non-empty string, got {name!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= _INT64_MAX:
+            raise StoreError(f"the seed of run {name!r} must be an integer >= 0, got {seed!r}")
+        settings_json = _to_json(settings, f"the settings of run {name!r}")
+        with self._transaction():
+            row = self._db.execute("SELECT * FROM runs WHERE name = ?", (name,)).fetchone()
+            if row is None:
+                self._db.execute(
+                    "INSERT INTO runs (name, seed, settings, started) VALUES (?, ?, ?, ?)",
+                    (name, seed, settings_json, self._now()),
+                )
+            elif row["seed"] != seed:
+                raise StoreError(
+                    f"run {name!r} exists with seed {row['seed']}, not {seed} "
+                    "(choose another --run name)"
+                )
+            else:
+                # Resumed: the run goes on until it is finished again.
+                self._db.execute("UPDATE runs SET finished = NULL WHERE id = ?", (row["id"],))
+            found = self._db.execute("SELECT * FROM runs WHERE name = ?", (name,)).fetchone()
+        return self._run(found)
+
+    def finish_run(self, run: Run) -> None:
+        with self._transaction():
+            done = self._db.execute(
+                "UPDATE runs SET finished = ? WHERE id = ?", (self._now(), run.id)
+            )
+            if done.rowcount != 1:
+                raise StoreError(f"run {run.name!r} is not in {self.where}")
+
+    def runs(self) -> list[Run]:
+        rows = self._read("SELECT * FROM runs ORDER BY id")
+        return [self._run(row) for row in rows]
+
+    def run_named(self, name: str) -> Run:
+        """The run called `name`; StoreError naming the runs there are if there is none."""
+        for run in self.runs():
+            if run.name == name:
+                return run
+        names = ", ".join(repr(run.name) for run in self.runs()) or "none"
+        raise StoreError(f"no run {name!r} in {self.where} (runs: {names})")
+
+    # --- trials -------------------------------------------------------------------------
+
+    def recorded(self, run: Run, scenario: str, approach: str) -> set[int]:
+        """The numbers of the trials of (run, scenario, approach) already recorded."""
+        rows = self._read(
+            "SELECT number FROM trials WHERE run_id = ? AND scenario = ? AND approach = ?",
+            (run.id, scenario, approach),
+        )
+        return {int(row["number"]) for row in rows}
+
+    def record(self, run: Run, record: TrialRecord) -> bool:
+        """Write one trial in its own transaction; False (and no change) if already there."""
+        values = (
+            run.id,
+            record.scenario,
+            record.approach,
+            record.number,
+            record.seed,
+            record.outcome,
+            record.duration,
+            record.defender_possession,
+            _to_json(record.backups, f"the backups of {record.label}"),
+            record.single_cases,
+            record.multiple_cases,
+            record.aborts,
+            _to_json(record.detail, f"the detail of {record.label}"),
+            self._now(),
+        )
+        with self._transaction():
+            if self._db.execute("SELECT 1 FROM runs WHERE id = ?", (run.id,)).fetchone() is None:
+                raise StoreError(f"run {run.name!r} is not in {self.where}")
+            done = self._db.execute(
+                f"INSERT INTO trials (run_id, {_TRIAL_COLUMNS}, recorded_at) "
+                f"VALUES ({', '.join('?' * len(values))}) "
+                "ON CONFLICT (run_id, scenario, approach, number) DO NOTHING",
+                values,
+            )
+        return done.rowcount == 1
+
+    def trials(self, run: Run | None = None) -> list[TrialRecord]:
+        """Every trial (of `run`, or of every run), by run, scenario, approach and number."""
+        order = "ORDER BY run_id, scenario, approach, number"
+        if run is None:
+            rows = self._read(f"SELECT {_TRIAL_COLUMNS} FROM trials {order}")
+        else:
+            rows = self._read(
+                f"SELECT {_TRIAL_COLUMNS} FROM trials WHERE run_id = ? {order}", (run.id,)
+            )
+        return [self._trial(row) for row in rows]
+
+    # --- inside -------------------------------------------------------------------------
+
+    def _prepare(self, *, create: bool) -> None:
+        """Check the schema is ours; create it in a fresh file if we may."""
+        version, tables = self._schema()
+        if version == 0 and not tables:
+            if not create:
+                raise StoreError(f"{self.where} is not a cbrsoccer results database (it is empty)")
+            self._create()
+            version, tables = self._schema()
+        if version > SCHEMA_VERSION:
+            raise StoreError(
+                f"{self.where} has schema version {version}, newer than this cbrsoccer's "
+                f"{SCHEMA_VERSION} (upgrade cbrsoccer)"
+            )
+        missing = [name for name in _TABLES if name not in tables]
+        if version < SCHEMA_VERSION or missing:
+            raise StoreError(
+                f"{self.where} is not a cbrsoccer results database "
+                f"(schema version {version}, tables: {', '.join(sorted(tables)) or 'none'})"
+            )
+        for table, columns in _TABLES.items():
+            present = tuple(row["name"] for row in self._read(f"PRAGMA table_info({table})"))
+            if present != columns:
+                raise StoreError(
+                    f"{self.where} is not a cbrsoccer results database "
+                    f"(table {table} has columns {', '.join(present)})"
+                )
+
+    def _schema(self) -> tuple[int, set[str]]:
+        try:
+            version = int(self._db.execute("PRAGMA user_version").fetchone()[0])
+            rows = self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
+            tables = {str(row["name"]) for row in rows}
+        except sqlite3.DatabaseError as error:
+            if "file is not a database" in str(error):
+                raise StoreError(f"{self.where} is not an SQLite database") from None
+            raise StoreError(f"cannot read {self.where}: {error}") from None
+        return version, tables
+
+    def _create(self) -> None:
+        # Journal mode cannot change inside a transaction; it is kept in the file after.
+        self._write_pragma("PRAGMA journal_mode = WAL")
+        with self._transaction():
+            # Another process may have created it between our look and our lock.
+            if int(self._db.execute("PRAGMA user_version").fetchone()[0]) == 0:
+                for statement in _SCHEMA.split(";"):
+                    if statement.strip():
+                        self._db.execute(statement)
+                self._db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+
+    def _write_pragma(self, pragma: str) -> None:
+        try:
+            self._db.execute(pragma)
+        except sqlite3.Error as error:
+            raise StoreError(f"cannot write {self.where}: {error}") from None
+
+    @contextmanager
+    def _transaction(self) -> Iterator[None]:
+        """BEGIN IMMEDIATE ... COMMIT: takes the write lock up front, so no deadlock later."""
+        try:
+            self._db.execute("BEGIN IMMEDIATE")
+        except sqlite3.Error as error:
+            raise StoreError(f"cannot write {self.where}: {error}") from None
+        try:
+            yield
+            self._db.execute("COMMIT")
+        except BaseException as failure:
+            if self._db.in_transaction:
+                self._db.execute("ROLLBACK")
+            if isinstance(failure, sqlite3.Error):
+                raise StoreError(f"cannot write {self.where}: {failure}") from None
+            raise
+
+    def _read(self, sql: str, parameters: tuple[object, ...] = ()) -> list[sqlite3.Row]:
+        try:
+            return self._db.execute(sql, parameters).fetchall()
+        except sqlite3.Error as error:
+            raise StoreError(f"cannot read {self.where}: {error}") from None
+
+    def _now(self) -> str:
+        return self._clock().isoformat(timespec="milliseconds")
+
+    def _run(self, row: sqlite3.Row) -> Run:
+        settings = self._json(row["settings"], f"the settings of run {row['name']!r}")
+        if not isinstance(settings, dict):
+            raise StoreError(f"{self.where}: the settings of run {row['name']!r} are not a map")
+        return Run(
+            id=row["id"],
+            name=row["name"],
+            seed=row["seed"],
+            settings=MappingProxyType(settings),
+            started=row["started"],
+            finished=row["finished"],
+        )
+
+    def _trial(self, row: sqlite3.Row) -> TrialRecord:
+        label = f"trial {row['number']} of scenario {row['scenario']!r}"
+        values = dict(row)
+        values["backups"] = self._json(row["backups"], f"the backups of {label}")
+        values["detail"] = self._json(row["detail"], f"the detail of {label}")
+        try:
+            return TrialRecord(**values)
+        except (RecordError, TypeError) as error:
+            raise StoreError(f"{self.where}: {error}") from None
+
+    def _json(self, text: object, what: str) -> object:
+        try:
+            return json.loads(str(text))
+        except ValueError:
+            raise StoreError(f"{self.where}: {what} are not JSON: {text!r}") from None
+
+
+def _connect(where: str, *, create: bool, readonly: bool) -> sqlite3.Connection:
+    if where == MEMORY:
+        target, uri = where, False
+    else:
+        mode = "ro" if readonly else "rwc" if create else "rw"
+        target, uri = f"{Path(where).resolve().as_uri()}?mode={mode}", True
+    # isolation_level=None: we say BEGIN and COMMIT ourselves, one trial per transaction.
+    connection = sqlite3.connect(target, uri=uri, timeout=BUSY_TIMEOUT, isolation_level=None)
+    connection.row_factory = sqlite3.Row
+    connection.execute("PRAGMA foreign_keys = ON")
+    if not readonly:
+        # A commit is on disk before record() returns: not even a power cut loses a trial.
+        connection.execute("PRAGMA synchronous = FULL")
+    return connection
+
+
+def _to_json(value: Mapping[str, object], what: str) -> str:
+    try:
+        return json.dumps(dict(value), sort_keys=True, allow_nan=False)
+    except (TypeError, ValueError) as error:
+        raise StoreError(f"{what} cannot be stored as JSON: {error}") from None
