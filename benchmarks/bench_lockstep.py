@@ -78,7 +78,7 @@ async def _round_trips(
     pongs: asyncio.Queue[bytes] = asyncio.Queue()
     session = client.session
     ping = session.declare_publisher(
-        f"{keys.root}/bench/ping", express=True, congestion_control=zenoh.CongestionControl.BLOCK
+        f"{keys.root}/bench/ping", congestion_control=zenoh.CongestionControl.BLOCK
     )
     pong = session.declare_subscriber(
         f"{keys.root}/bench/pong",

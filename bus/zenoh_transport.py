@@ -167,7 +167,7 @@ class ZenohTransport:
         loop: asyncio.AbstractEventLoop,
         *,
         max_pending: int = DEFAULT_MAX_PENDING,
-        express: bool = True,
+        express: bool = False,
         block: bool = True,
     ) -> None:
         self.session = session
@@ -189,13 +189,14 @@ class ZenohTransport:
         loop: asyncio.AbstractEventLoop | None = None,
         connect_timeout: float = 0.0,
         max_pending: int = DEFAULT_MAX_PENDING,
-        express: bool = True,
+        express: bool = False,
         block: bool = True,
     ) -> ZenohTransport:
         """Connect to the router at `endpoint` (retrying up to `connect_timeout` seconds).
 
-        Deliveries go to `loop` (default: the running loop). `express` sends each message at
-        once instead of batching it with the next ones: lower latency, which lockstep needs.
+        Deliveries go to `loop` (default: the running loop). `express` sends each message on
+        its own instead of letting Zenoh batch it with the next ones; measured on loopback it
+        buys no latency and costs the publisher 15-30 times more per put, so it is off.
         `block` waits for room in the session's send queue rather than dropping the message
         after a millisecond (Zenoh's default): on a busy machine a burst of percepts
         overflows that queue, and lockstep cannot afford to lose a command. Lost messages

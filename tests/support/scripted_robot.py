@@ -85,7 +85,7 @@ def echo(transport: ZenohTransport, keys: MatchKeys) -> list[object]:
     """Declare the echo; the caller keeps what it returns alive as long as it serves."""
     session = transport.session
     pong = session.declare_publisher(
-        f"{keys.root}/bench/pong", express=True, congestion_control=zenoh.CongestionControl.BLOCK
+        f"{keys.root}/bench/pong", congestion_control=zenoh.CongestionControl.BLOCK
     )
     put: Callable[[bytes], object] = pong.put
     ping = session.declare_subscriber(
