@@ -74,7 +74,7 @@ class SimulatorProcess:
         core: FieldSimulator,
         settings: SimSettings,
         *,
-        clock: Callable[[], float] | None = None,
+        wall_clock: Callable[[], float] | None = None,
     ) -> None:
         self.transport = transport
         self.keys = keys
@@ -82,7 +82,7 @@ class SimulatorProcess:
         self.settings = settings
         self.playing = False
         self.rejected: Counter[str] = Counter()
-        self._now = clock or asyncio.get_running_loop().time
+        self._now = wall_clock or asyncio.get_running_loop().time
         self._presence = Presence()
         self._barrier = TickBarrier()
         self._pacer = WallPacer(settings.period)
