@@ -21,6 +21,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("sim", "field_sim.cli", "run the field simulator process over Zenoh"),
     ("robot", "agents.cli", "run one robot: its brain over Zenoh"),
     ("scoreboard", "referee.cli", "the referee's scoreboard over a database"),
+    ("experiment", "launcher.experiment", "the paper's experiment in process, on all cores"),
 )
 
 

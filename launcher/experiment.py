@@ -1,0 +1,294 @@
+"""`cbrsoccer experiment`: the paper's experiment in process, on all cores, into SQLite.
+
+Every trial is played by the in-process runner (the same brains and simulator core as a
+match over Zenoh) with the seed `referee.seeds.trial_seed` gives it, so a trial's row
+depends only on (run seed, scenario, approach, trial number): not on the worker count nor
+on the order trials finish. Trials already in the database are skipped, so an interrupted
+experiment resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections import Counter
+from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TextIO
+
+APPROACHES = ("cbr", "reactive")
+
+
+@dataclass(frozen=True)
+class Job:
+    scenario: str
+    approach: str
+    number: int
+    seed: int
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What every worker needs to play a trial; sent once to each worker."""
+
+    scenarios: dict[str, object]  # scenario key -> ScenarioSpec
+    case_files: tuple[str, ...]
+    positioning: str
+    timeout: float
+
+
+_WORKER: dict[str, object] = {}
+
+
+def _init_worker(settings: Settings) -> None:
+    from cbr.casebase import CaseBase
+    from cbr.fast import FastRetriever
+
+    files = [Path(f) for f in settings.case_files] or None
+    base = CaseBase.load(files)
+    _WORKER.update(settings=settings, base=base, retriever=FastRetriever(base))
+
+
+def play_job(job: Job) -> dict[str, object]:
+    """Play one trial (in a worker); its TrialRecord's fields, plain enough to pickle."""
+    from launcher.inprocess import play_trial
+
+    settings = _WORKER["settings"]
+    assert isinstance(settings, Settings)
+    result = play_trial(
+        settings.scenarios[job.scenario],  # type: ignore[arg-type]
+        job.approach,
+        seed=job.seed,
+        trial=job.number,
+        case_base=_WORKER["base"],  # type: ignore[arg-type]
+        retriever=_WORKER["retriever"],  # type: ignore[arg-type]
+        positioning=settings.positioning,  # type: ignore[arg-type]
+        timeout=settings.timeout,
+    )
+    return {
+        "scenario": job.scenario,
+        "approach": job.approach,
+        "number": job.number,
+        "seed": job.seed,
+        "outcome": result.outcome,
+        "duration": result.duration,
+        "defender_possession": result.defender_possession,
+        "backups": dict(result.backups),
+        "single_cases": result.single_cases,
+        "multiple_cases": result.multiple_cases,
+        "aborts": result.aborts,
+        "detail": {"cases": list(result.cases)},
+    }
+
+
+def jobs(
+    scenarios: Sequence[str],
+    approaches: Sequence[str],
+    trials: int,
+    run_seed: int,
+    done: dict[tuple[str, str], set[int]],
+) -> list[Job]:
+    from referee.seeds import trial_seed
+
+    return [
+        Job(scenario, approach, number, trial_seed(run_seed, scenario, approach, number))
+        for scenario in scenarios
+        for approach in approaches
+        for number in range(trials)
+        if number not in done.get((scenario, approach), set())
+    ]
+
+
+def run_jobs(todo: Sequence[Job], settings: Settings, workers: int) -> Iterator[dict[str, object]]:
+    """Trial fields as trials finish; with one worker, in this process and in order."""
+    if workers <= 1:
+        _init_worker(settings)
+        for job in todo:
+            yield play_job(job)
+        return
+    with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(settings,)) as pool:
+        pending: set[Future[dict[str, object]]] = set()
+        queue = iter(todo)
+        try:
+            # A bounded window keeps memory flat for thousands of trials.
+            for job in _take(queue, workers * 4):
+                pending.add(pool.submit(play_job, job))
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    yield future.result()
+                for job in _take(queue, len(finished)):
+                    pending.add(pool.submit(play_job, job))
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            raise
+
+
+def _take(it: Iterator[Job], n: int) -> Iterable[Job]:
+    for _ in range(n):
+        job = next(it, None)
+        if job is None:
+            return
+        yield job
+
+
+class Progress:
+    """A one-line progress bar with the outcomes so far (a line per 10% when not a tty)."""
+
+    def __init__(self, total: int, out: TextIO = sys.stderr) -> None:
+        self.total, self.out = total, out
+        self.done = 0
+        self.outcomes: Counter[str] = Counter()
+        self.started = time.monotonic()
+        self.tty = out.isatty()
+        self._last_decile = -1
+
+    def update(self, outcome: str) -> None:
+        self.done += 1
+        self.outcomes[outcome] += 1
+        decile = self.done * 10 // max(self.total, 1)
+        if self.tty or decile != self._last_decile or self.done == self.total:
+            self._last_decile = decile
+            self._draw()
+
+    def _draw(self) -> None:
+        width = 30
+        filled = width * self.done // max(self.total, 1)
+        elapsed = time.monotonic() - self.started
+        rate = self.done / elapsed * 60 if elapsed > 0 else 0.0
+        counts = " ".join(f"{k} {v}" for k, v in sorted(self.outcomes.items()))
+        line = (
+            f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} "
+            f"{rate:.0f} trials/min  {counts}"
+        )
+        self.out.write(("\r" + line) if self.tty else line + "\n")
+        if self.tty and self.done == self.total:
+            self.out.write("\n")
+        self.out.flush()
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenarios", type=_csv, default=["1", "2", "3", "4"],
+                        help="comma-separated: 1,2,3,4 or scenario files (default all four)")  # fmt: skip
+    parser.add_argument("--approaches", type=_approaches, default=list(APPROACHES),
+                        help="comma-separated: cbr,reactive (default both)")  # fmt: skip
+    parser.add_argument(
+        "--trials", type=_positive, default=500, help="trials per scenario and approach"
+    )
+    parser.add_argument("--seed", type=int, default=1, help="the run's seed")
+    parser.add_argument("--workers", type=_positive, default=os.cpu_count() or 1,
+                        help="worker processes (default: one per core)")  # fmt: skip
+    parser.add_argument("--db", default="cbrsoccer.db", help="SQLite database file")
+    parser.add_argument("--run", default=None, help="run name (default: experiment-<seed>)")
+    parser.add_argument("--cases", nargs="+", default=(), metavar="FILE", help="case files")
+    parser.add_argument("--positioning", choices=("dependent", "independent"), default="dependent")
+    parser.add_argument(
+        "--timeout", type=float, default=60.0, help="trial limit, simulated seconds"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from cbr.errors import CBRError
+    from cbr.loader import check_files
+    from field_sim.errors import FieldSimError
+    from field_sim.scenarios import load_scenario
+    from referee.errors import RefereeError
+    from referee.records import TrialRecord
+    from referee.scoreboard import read_scores, to_text
+    from referee.store import Store
+
+    try:
+        scenarios = {name: load_scenario(name) for name in args.scenarios}
+    except FieldSimError as error:
+        return _fail(str(error))
+    if args.cases:
+        errors = check_files([Path(f) for f in args.cases])
+        if errors:
+            return _fail(errors[0])
+    name = args.run or f"experiment-{args.seed}"
+    settings = {
+        "kind": "experiment",
+        "scenarios": args.scenarios,
+        "approaches": args.approaches,
+        "trials": args.trials,
+        "positioning": args.positioning,
+        "timeout": args.timeout,
+        "cases": list(args.cases),
+    }
+    try:
+        store = Store.open(args.db)
+    except (RefereeError, OSError) as error:
+        return _fail(str(error))
+    with store:
+        try:
+            run_record = store.start_run(name, seed=args.seed, settings=settings)
+        except RefereeError as error:
+            return _fail(str(error))
+        done = {
+            (s, a): store.recorded(run_record, s, a)
+            for s in args.scenarios
+            for a in args.approaches
+        }
+        todo = jobs(args.scenarios, args.approaches, args.trials, args.seed, done)
+        already = sum(len(v) for v in done.values())
+        print(
+            f"experiment {name}: {len(todo)} trials to play ({already} already recorded) "
+            f"on {args.workers} worker(s)",
+            file=sys.stderr,
+        )
+        progress = Progress(len(todo))
+        worker_settings = Settings(
+            scenarios=dict(scenarios),
+            case_files=tuple(str(f) for f in args.cases),
+            positioning=args.positioning,
+            timeout=args.timeout,
+        )
+        try:
+            for fields in run_jobs(todo, worker_settings, args.workers):
+                record = TrialRecord(**fields)  # type: ignore[arg-type]
+                store.record(run_record, record)
+                progress.update(record.outcome)
+        except KeyboardInterrupt:
+            print("\ninterrupted: the trials recorded so far are kept", file=sys.stderr)
+            return 130
+        except CBRError as error:
+            return _fail(str(error))
+        store.finish_run(run_record)
+        for line in to_text(read_scores(store, run_record.name), str(args.db)):
+            print(line)
+    return 0
+
+
+def _fail(message: str) -> int:
+    print(f"cbrsoccer experiment: {message}", file=sys.stderr)
+    return 2
+
+
+def _csv(text: str) -> list[str]:
+    items = [item.strip() for item in text.split(",") if item.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError("expected a comma-separated list")
+    return items
+
+
+def _approaches(text: str) -> list[str]:
+    items = _csv(text)
+    for item in items:
+        if item not in APPROACHES:
+            raise argparse.ArgumentTypeError(f"unknown approach {item!r} (cbr or reactive)")
+    return items
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
