@@ -173,16 +173,22 @@ class Progress:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenarios", type=_csv, default=["1", "2", "3", "4"],
-                        help="comma-separated: 1,2,3,4 or scenario files (default all four)")  # fmt: skip
-    parser.add_argument("--approaches", type=_approaches, default=list(APPROACHES),
-                        help="comma-separated: cbr,reactive (default both)")  # fmt: skip
+    parser.add_argument(
+        "--scenarios", type=_csv, default=["1", "2", "3", "4"],
+        help="comma-separated: 1,2,3,4 or scenario files (default: all four)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--approaches", type=_approaches, default=list(APPROACHES),
+        help="comma-separated: cbr,reactive (default: both)",
+    )  # fmt: skip
     parser.add_argument(
         "--trials", type=_positive, default=500, help="trials per scenario and approach"
     )
     parser.add_argument("--seed", type=int, default=1, help="the run's seed")
-    parser.add_argument("--workers", type=_positive, default=os.cpu_count() or 1,
-                        help="worker processes (default: one per core)")  # fmt: skip
+    parser.add_argument(
+        "--workers", type=_positive, default=os.cpu_count() or 1,
+        help="worker processes (default: one per core)",
+    )  # fmt: skip
     parser.add_argument("--db", default="cbrsoccer.db", help="SQLite database file")
     parser.add_argument("--run", default=None, help="run name (default: experiment-<seed>)")
     parser.add_argument("--cases", nargs="+", default=(), metavar="FILE", help="case files")
