@@ -14,6 +14,18 @@ that indexes its team by robot number must never see a name it cannot parse.
 
 Percepts are answered newest first: when several wait in the inbox, only the last is
 answered, and a tick older than one already answered is never answered late.
+
+Nothing goes on the wire beyond DESIGN.md §10, but the process prints (stdout, one line
+each, flushed) the milestones a test or an operator waits on:
+
+    robot attack-1 ready (cbr, dependent) on tcp/127.0.0.1:7447
+    peer attack-1 attack-2 joined                   (or left: its last token went)
+    state attack-1 ADAPT epoch=(3,attack-1) case=pass-x coordinator=attack-2 trial=0 tick=41
+    abort attack-1 epoch=(3,attack-1) ball 700 mm from the case's
+    control attack-1 reset trial=4
+    robot attack-1 stopping
+
+`case=-` / `coordinator=-` mean none; `trial=-1 tick=-1` that no percept came yet.
 """
 
 from __future__ import annotations
@@ -35,6 +47,7 @@ from agents.players import Keeper, ReactiveAttacker
 from bus.errors import KeyExprError
 from bus.keys import AliveKey, MatchKeys
 from bus.messages import (
+    Abort,
     Belief,
     CaseAssigned,
     CoordinationMessage,
@@ -132,24 +145,25 @@ class Milestones:
         self._emit = emit
         self._cases: dict[Fence, str] = {}
         self._last: tuple[str, Fence, str | None, str | None] | None = None
-        self._aborts_seen = 0
 
     def heard(self, message: Message) -> None:
+        """A coordination message that reached the brain."""
         if isinstance(message, CaseAssigned):
             self._cases[message.fence] = message.case_id
             while len(self._cases) > _CASES_KEPT:
                 del self._cases[next(iter(self._cases))]
 
-    def check(self) -> None:
+    def sent(self, message: Message) -> None:
+        """A coordination message the brain sent."""
+        self.heard(message)
+        if isinstance(message, Abort):
+            self._emit(f"abort {message.robot} epoch={_fence(message.fence)} {message.reason}")
+
+    def check(self, at: tuple[int, int] | None) -> None:
+        """Print what changed since the last check; `at` is the (trial, tick) last answered."""
         brain = self._brain
         if brain is None:
             return
-        aborts = brain.aborts
-        if len(aborts) < self._aborts_seen:
-            self._aborts_seen = 0  # a new trial emptied the list
-        for reason in aborts[self._aborts_seen :]:
-            self._emit(f"abort {brain.name} epoch={_fence(brain.election.fence)} reason={reason}")
-        self._aborts_seen = len(aborts)
         reuse = brain.reuse
         case = None if reuse is None else self._cases.get(reuse.fence)
         if reuse is not None and reuse.play is not None:
@@ -158,9 +172,10 @@ class Milestones:
         if now != self._last:
             self._last = now
             state, fence, case_id, coordinator = now
+            trial, tick = at if at is not None else (-1, -1)
             self._emit(
                 f"state {brain.name} {state} epoch={_fence(fence)} case={case_id or '-'} "
-                f"coordinator={coordinator or '-'}"
+                f"coordinator={coordinator or '-'} trial={trial} tick={tick}"
             )
 
 
@@ -182,8 +197,11 @@ class RobotProcess:
         incarnation: str,
         *,
         emit: Callable[[str], None] | None = None,
+        observe: Callable[[RobotProcess], None] | None = None,
         loop: asyncio.AbstractEventLoop | None = None,
     ) -> None:
+        """`emit` prints milestone lines; `observe` (benchmarks, tests) is called after
+        every input the brain handled, with this process."""
         self.spec = spec
         self.name = spec.name
         self.brain = brain
@@ -193,6 +211,7 @@ class RobotProcess:
         self.answered: tuple[int, int] | None = None  # (trial, tick) of the last answer
         self._emit = emit if emit is not None else _discard
         self.milestones = Milestones(brain, self._emit)
+        self._observe = observe
         self._loop = loop
         self._pending: Percept | None = None
         self._team_robot = re.compile(rf"^{re.escape(spec.team)}-([1-9][0-9]{{0,5}})$")
@@ -204,13 +223,16 @@ class RobotProcess:
         self._cmd_key = self.keys.cmd(self.name)
         self._coord_key = self.keys.coord(spec.team)
         self._belief_key = self.keys.belief(spec.team, spec.robot_id)
+        self._belief_prefix = self.keys.belief_all(spec.team).removesuffix("*")
 
     def start(self) -> None:
         t, k = self.transport, self.keys
         team = self.spec.team
         t.subscribe(k.percept(self.name), self._on_percept, Percept)
-        t.subscribe(k.belief_all(team), self._on_belief, Belief)
-        t.subscribe(self._coord_key, self._on_coordination, CoordinationMessage)
+        # One subscription for beliefs and coordination: Zenoh keeps a publisher's order
+        # within a subscriber but not across two, and a teammate's belief must not overtake
+        # the coordination message it sent just before (its epoch would come unannounced).
+        t.subscribe(f"{k.team(team)}/**", self._on_team, Message)
         t.subscribe(k.referee_control, self._on_control, TrialControl)
         t.subscribe_liveliness(k.alive_all(team), self._on_alive)
         # Last: a peer that sees this token knows the router has the subscribers above.
@@ -254,9 +276,25 @@ class RobotProcess:
             self.transport.publish(
                 self._belief_key, dataclasses.replace(belief, incarnation=self.incarnation)
             )
-        self.milestones.check()
+        self._after_input()
 
     # --- teammates ------------------------------------------------------------------
+
+    def _on_team(self, key: str, message: Message) -> None:
+        if key == self._coord_key:
+            if isinstance(message, CoordinationMessage):
+                self._on_coordination(key, message)
+                return
+            expected = "a coordination message"
+        elif key.startswith(self._belief_prefix):
+            if isinstance(message, Belief):
+                self._on_belief(key, message)
+                return
+            expected = "a Belief"
+        else:
+            self._drop(key, "unknown_key", f"a {type(message).__name__} on a key of no use")
+            return
+        self._drop(key, "unexpected_type", f"{type(message).__name__} where {expected} belongs")
 
     def _on_belief(self, key: str, belief: Belief) -> None:
         robot = f"{self.spec.team}-{key.rsplit('/', 1)[1]}"
@@ -279,7 +317,7 @@ class RobotProcess:
     def _deliver(self, message: Message) -> None:
         replies = self._guard("on_message", lambda: self.brain.on_message(message))
         self._publish_coordination(replies or [])
-        self.milestones.check()
+        self._after_input()
 
     def _on_alive(self, key: str, alive: bool) -> None:
         try:
@@ -303,7 +341,7 @@ class RobotProcess:
         self._emit(f"peer {self.name} {robot} {'joined' if live else 'left'}")
         replies = self._guard("on_liveliness", lambda: self.brain.on_liveliness(robot, bool(live)))
         self._publish_coordination(replies or [])
-        self.milestones.check()
+        self._after_input()
 
     def _on_control(self, _key: str, control: TrialControl) -> None:
         # Brains reset themselves when a percept of a new trial comes; this is for the log.
@@ -311,9 +349,14 @@ class RobotProcess:
 
     # --- helpers --------------------------------------------------------------------
 
+    def _after_input(self) -> None:
+        self.milestones.check(self.answered)
+        if self._observe is not None:
+            self._observe(self)
+
     def _publish_coordination(self, messages: list[Message]) -> None:
         for message in messages:
-            self.milestones.heard(message)
+            self.milestones.sent(message)
             self.transport.publish(self._coord_key, message)
 
     def _guard(self, what: str, call: Callable[[], T]) -> T | None:
