@@ -218,9 +218,8 @@ def to_text(scores: Sequence[RunScore], where: str) -> list[str]:
 def _run_text(score: RunScore) -> list[str]:
     run = score.run
     state = f"finished {run.finished}" if run.finished else "not finished"
-    lines = [
-        f"run {run.name!r}: seed {run.seed}, {score.trials} trials, started {run.started}, {state}"
-    ]
+    trials = f"{score.trials} trial{'' if score.trials == 1 else 's'}"
+    lines = [f"run {run.name!r}: seed {run.seed}, {trials}, started {run.started}, {state}"]
     if not score.outcomes:
         return lines
     lines += ["", "Table 1. Ball outcome classification and defender's ball possession"]

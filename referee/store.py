@@ -119,7 +119,7 @@ class Store:
         try:
             connection = _connect(where, create=create, readonly=readonly)
         except sqlite3.Error as error:
-            raise StoreError(f"cannot open {where}: {error}") from None
+            raise _unreadable(where, error, "cannot open") from None
         store = cls(connection, where, clock)
         try:
             store._prepare(create=create)
@@ -273,10 +273,8 @@ class Store:
             version = int(self._db.execute("PRAGMA user_version").fetchone()[0])
             rows = self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
             tables = {str(row["name"]) for row in rows}
-        except sqlite3.DatabaseError as error:
-            if "file is not a database" in str(error):
-                raise StoreError(f"{self.where} is not an SQLite database") from None
-            raise StoreError(f"cannot read {self.where}: {error}") from None
+        except sqlite3.Error as error:
+            raise _unreadable(self.where, error, "cannot read") from None
         return version, tables
 
     def _create(self) -> None:
@@ -366,6 +364,13 @@ def _connect(where: str, *, create: bool, readonly: bool) -> sqlite3.Connection:
         # A commit is on disk before record() returns: not even a power cut loses a trial.
         connection.execute("PRAGMA synchronous = FULL")
     return connection
+
+
+def _unreadable(where: str, error: sqlite3.Error, doing: str) -> StoreError:
+    # SQLite says this of any file without its header; say it in the user's words.
+    if isinstance(error, sqlite3.DatabaseError) and str(error) == "file is not a database":
+        return StoreError(f"{where} is not an SQLite database")
+    return StoreError(f"{doing} {where}: {error}")
 
 
 def _to_json(value: Mapping[str, object], what: str) -> str:
