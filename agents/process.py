@@ -219,7 +219,7 @@ class RobotProcess:
         # new one appeared, and that must not make the robot look gone.
         self._incarnations: dict[str, set[str]] = {}
         self._failed: set[str] = set()
-        self._logged: set[tuple[str, str]] = set()
+        self._logged: set[str] = set()
         self._cmd_key = self.keys.cmd(self.name)
         self._coord_key = self.keys.coord(spec.team)
         self._belief_key = self.keys.belief(spec.team, spec.robot_id)
@@ -246,6 +246,8 @@ class RobotProcess:
             self._drop(key, "bad_percept", problem)
             return
         first = self._pending is None
+        if not first:
+            self.transport.stats.dropped[(key, "superseded")] += 1
         self._pending = percept
         if first:
             # After the inbox's current batch: if it holds newer percepts, answer the newest.
@@ -372,8 +374,9 @@ class RobotProcess:
 
     def _drop(self, key: str, reason: str, detail: str) -> None:
         self.transport.stats.dropped[(key, reason)] += 1
-        if (key, reason) not in self._logged:
-            self._logged.add((key, reason))
+        # Once per reason, not per key: whoever sends garbage chooses the keys.
+        if reason not in self._logged:
+            self._logged.add(reason)
             log.warning("%s: dropped a message on %s (%s): %s", self.name, key, reason, detail)
 
 
@@ -420,10 +423,12 @@ async def serve(
     router cannot be reached.
     """
     loop = asyncio.get_running_loop()
+    transport = ZenohTransport.open(router, connect_timeout=connect_timeout)
+    # Only now: until there is a session to close, the default SIGTERM (die) is right, and
+    # a robot still waiting for its router must not hold off the signal for the timeout.
     stop = asyncio.Event()
     for signum in (signal.SIGTERM, signal.SIGINT):
         loop.add_signal_handler(signum, stop.set)
-    transport = ZenohTransport.open(router, connect_timeout=connect_timeout)
     try:
         robot = RobotProcess(spec, brain, transport, incarnation, emit=emit, loop=loop)
         robot.start()

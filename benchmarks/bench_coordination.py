@@ -197,11 +197,12 @@ class Team:
         for robot, pose in zip(self.robots, (first, second), strict=True):
             robot.answer(_percept(robot.name, self.trial, 0, pose, ball, False))
         await asyncio.wait_for(self.beliefs.wait(), ROUND_TIMEOUT)
-        current = self.round = _Round(done=asyncio.Event())
+        done = asyncio.Event()
+        current = self.round = _Round(done=done)
         self.robots[0].answer(_percept("attack-1", self.trial, 1, first, ball, True))
         self._observe(self.robots[0])
         try:
-            await asyncio.wait_for(current.done.wait(), ROUND_TIMEOUT)
+            await asyncio.wait_for(done.wait(), ROUND_TIMEOUT)
         except TimeoutError:
             raise RuntimeError(f"round {index} did not converge: {self._describe()}") from None
         self.cases[(current.case, current.robots_in_case)] += 1
@@ -229,7 +230,7 @@ async def _round_trips(endpoint: str, count: int) -> list[float]:
     try:
         pong.subscribe(ping_key, lambda _k, m: pong.publish(pong_key, m), Message)
         ping.subscribe(pong_key, lambda _k, _m: answered.set(), Message)
-        ping.subscribe_liveliness(ready_key, lambda _k, alive: alive and ready.set())
+        ping.subscribe_liveliness(ready_key, lambda _k, _alive: ready.set())
         # Declared after its subscriber: once ping sees it, the router routes pings to pong.
         pong.declare_liveliness(ready_key)
         await asyncio.wait_for(ready.wait(), ROUND_TIMEOUT)

@@ -123,12 +123,16 @@ class TimelineTimeout(AssertionError):
 
 
 class Timeline:
-    """What several processes print and what the test hears, in the order it arrived."""
+    """What several processes print and what the test hears, in the order it arrived.
+
+    `wait` looks at every entry from `since` on (default: all of them), so conditions on
+    different sources can be awaited one after the other whatever order they came in;
+    `mark()` is the position to pass as `since` to look only at what comes later.
+    """
 
     def __init__(self) -> None:
         self.entries: list[Entry] = []
         self._inbox: queue.Queue[Entry] = queue.Queue()
-        self._cursor = 0
 
     def follow(self, service: Service) -> None:
         """Forward every later line `service` prints (milestones parsed to StateLine)."""
@@ -157,29 +161,46 @@ class Timeline:
 
         return handler
 
-    def wait(self, condition: Callable[[Entry], bool], timeout: float, what: str) -> Entry:
-        """The first entry after the previous wait's for which `condition` holds."""
+    def mark(self) -> int:
+        """The position after everything that has arrived so far."""
+        self._pull(block=False, timeout=0.0)
+        return len(self.entries)
+
+    def wait(
+        self, condition: Callable[[Entry], bool], timeout: float, what: str, *, since: int = 0
+    ) -> Entry:
+        """The first entry at or after `since` for which `condition` holds."""
         deadline = time.monotonic() + timeout
+        seen = since
         while True:
-            while self._cursor < len(self.entries):
-                entry = self.entries[self._cursor]
-                self._cursor += 1
+            while seen < len(self.entries):
+                entry = self.entries[seen]
+                seen += 1
                 if condition(entry):
                     return entry
             left = deadline - time.monotonic()
-            if left <= 0.0:
-                break
-            try:
-                self.entries.append(self._inbox.get(timeout=left))
-            except queue.Empty:
+            if left <= 0.0 or not self._pull(block=True, timeout=left):
                 break
         tail = [f"{e.source}: {e.item}" for e in self.entries[-15:]]
         raise TimelineTimeout(f"no {what} within {timeout} s; last entries: {tail}")
 
+    def _pull(self, *, block: bool, timeout: float) -> bool:
+        """Move what arrived into `entries`; False if nothing came."""
+        try:
+            self.entries.append(self._inbox.get(block=block, timeout=timeout if block else None))
+        except queue.Empty:
+            return False
+        while True:
+            try:
+                self.entries.append(self._inbox.get_nowait())
+            except queue.Empty:
+                return True
+
     def states(self, robot: str | None = None) -> list[StateLine]:
-        """Every state line seen so far (of `robot`), in order."""
+        """Every state line that has arrived (of `robot`), in order."""
+        self._pull(block=False, timeout=0.0)
         return [
             e.item
-            for e in self.entries[: self._cursor]
+            for e in self.entries
             if isinstance(e.item, StateLine) and (robot is None or e.item.robot == robot)
         ]
