@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from agents import skills
 from agents.skills import Point, View
 from bus.messages import MotorCommand
-from field_sim.geometry import Goal
+from field_sim.geometry import FIELD_HALF_X, FIELD_HALF_Y, KICKS, Goal
 
 # Opponents farther from the ball than this are not considered at all.
 OPPONENT_RADIUS = 400.0
@@ -27,6 +27,12 @@ DODGE_STEP = 450.0
 DODGE_TIME = 3.0
 # A robot backing up keeps this far from the ball.
 BACK_UP_DISTANCE = 900.0
+
+
+def _stays_in(start: Point, heading: float, distance: float) -> bool:
+    x = start[0] + distance * math.cos(heading)
+    y = start[1] + distance * math.sin(heading)
+    return abs(x) < FIELD_HALF_X - 100.0 and abs(y) < FIELD_HALF_Y - 100.0
 
 
 @dataclass(frozen=True)
@@ -103,13 +109,13 @@ class ReactivePlayer:
         if self._dodge is None:
             threat = self._threat(view, opponents, to_goal)
             if threat is not None:
-                # Dodge diagonally to the side the opponent is not on, then kick.
-                side = math.sin(
-                    math.atan2(threat[1] - view.ball[1], threat[0] - view.ball[0]) - to_goal
-                )
-                self._dodge = _Dodge(
-                    to_goal - math.copysign(DODGE_ANGLE, side), view.ball, view.time
-                )
+                # Dodge diagonally to the side the opponent is not on (unless that side is
+                # off the field), then kick.
+                bearing = math.atan2(threat[1] - view.ball[1], threat[0] - view.ball[0])
+                heading = to_goal - math.copysign(DODGE_ANGLE, math.sin(bearing - to_goal))
+                if not _stays_in(view.ball, heading, DODGE_STEP + 300.0):
+                    heading = 2.0 * to_goal - heading
+                self._dodge = _Dodge(heading, view.ball, view.time)
         dodge = self._dodge
         if dodge is not None:
             moved = math.dist(view.ball, dodge.start)
@@ -119,7 +125,8 @@ class ReactivePlayer:
                     dodge.start[1] + (DODGE_STEP + 100) * math.sin(dodge.heading),
                 )
                 return skills.go_to(view, skills.clamp_to_field(target, 200.0), dodge.heading)
-            if self._threat(view, opponents, to_goal) is not None:
+            blocked = self._threat(view, opponents, to_goal) is not None
+            if blocked and _stays_in(view.ball, dodge.heading, KICKS["forward"].distance):
                 # Still blocked after the dodge: kick past the opponent along the diagonal.
                 return skills.aim_and_kick(view, "forward", dodge.heading)
         aim = skills.shot_target(view.ball, opponents, self.defending)

@@ -33,7 +33,7 @@ GRAB_DISTANCE = GRAB_REACH * 0.6
 BEHIND_MARGIN = 260.0
 TURN_GAIN = 3.0
 # Where in the goal mouth a shot may aim (the posts are at +-400).
-SHOT_AIMS = (-280.0, -140.0, 0.0, 140.0, 280.0)
+SHOT_AIMS = (-330.0, -165.0, 0.0, 165.0, 330.0)
 
 
 @dataclass(frozen=True)

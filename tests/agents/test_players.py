@@ -47,8 +47,8 @@ def test_with_the_ball_and_the_way_clear_it_shoots_at_the_goal() -> None:
 
 
 def test_it_shoots_at_the_side_of_the_goal_away_from_the_goalie() -> None:
-    assert shot_target((1200.0, 0.0), [(2450.0, 100.0)], "yellow") == (2700.0, -280.0)
-    assert shot_target((1200.0, 0.0), [(2450.0, -60.0)], "yellow") == (2700.0, 280.0)
+    assert shot_target((1200.0, 0.0), [(2450.0, 100.0)], "yellow") == (2700.0, -330.0)
+    assert shot_target((1200.0, 0.0), [(2450.0, -60.0)], "yellow") == (2700.0, 330.0)
     assert shot_target((-1200.0, 0.0), [], "cyan") == (-2700.0, 0.0)
 
 
