@@ -318,7 +318,8 @@ class CBRAttacker:
                         self._enter("WAIT_AT_POS", view.time)
                     self._start_if_ready(view.time)
             if self.state == "ADAPT":
-                return skills.go_to(view, target)
+                # Walk round the ball, not through it: the case needs it where it is.
+                return skills.go_to(view, skills.detour(view, target, view.ball))
         if self.state == "WAIT_AT_POS":
             return skills.stand(view)
         if self.state == "EXECUTE" and reuse is not None and reuse.executor is not None:

@@ -165,12 +165,12 @@ def get_ball(view: View, heading: float) -> MotorCommand:
     if along > -0.8 * HOLD_DISTANCE:
         reach = HOLD_DISTANCE + BEHIND_MARGIN
         behind = (bx - reach * ux, by - reach * uy)
-        return go_to(view, _sidestep(view, behind, view.ball), heading)
+        return go_to(view, detour(view, behind, view.ball), heading)
     return go_to(view, (bx - HOLD_DISTANCE * ux, by - HOLD_DISTANCE * uy), heading)
 
 
-def _sidestep(view: View, target: Point, obstacle: Point) -> Point:
-    """A waypoint round `obstacle` when it lies between the robot and `target`."""
+def detour(view: View, target: Point, obstacle: Point) -> Point:
+    """A waypoint round `obstacle` (the ball) when it lies between the robot and `target`."""
     rx, ry = view.position
     tx, ty = target
     dx, dy = tx - rx, ty - ry
