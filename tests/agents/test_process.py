@@ -31,6 +31,7 @@ from bus.messages import (
     Percept,
     Ready,
     SimStatus,
+    Team,
     TrialControl,
 )
 from bus.zenoh_transport import ZenohTransport
@@ -79,7 +80,7 @@ class RecordingBrain:
 
     def __init__(self, name: str = "attack-1", *, fail: bool = False) -> None:
         self.name = name
-        self.team = "attack"
+        self.team: Team = "attack"
         self.fail = fail
         self.percepts: list[Percept] = []
         self.messages: list[Message] = []
@@ -507,7 +508,7 @@ async def test_garbage_on_every_key_it_reads_does_not_stop_the_robot(
             msgpack.packb({"v": 1, "type": "no-such-type"}),
             codec.encode(SimStatus("sim", 0.0, 0, 0, True, "lockstep")),
         ]
-        wrong = {
+        wrong: dict[str, list[Message]] = {
             K.percept("attack-1"): [
                 percept(1, robot="attack-2"),
                 percept(1, x=math.inf),
