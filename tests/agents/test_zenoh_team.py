@@ -98,6 +98,10 @@ def _ends_trial(item: object, trial: int) -> bool:
     return isinstance(item, SimEvent) and item.trial == trial and item.kind in ("out", "goal")
 
 
+def _line(text: str) -> Callable[[object], bool]:
+    return lambda item: item == text
+
+
 def _state(item: object, robot: str | None = None) -> StateLine | None:
     if isinstance(item, StateLine) and (robot is None or item.robot == robot):
         return item
@@ -138,7 +142,7 @@ async def test_cbr_attackers_agree_execute_and_carry_on_without_their_coordinato
         # Both attackers see each other before the first percept, so neither starts alone.
         for me, mate in (ATTACKERS, ATTACKERS[::-1]):
             joined = f"peer {me} {mate} joined"
-            await match.wait(joined.__eq__, joined)
+            await match.wait(_line(joined), joined)
         await asyncio.to_thread(match.start_sim)
 
         # 1. Both attackers agree on the coordinator and on the case, within 50 ticks.
@@ -173,7 +177,7 @@ async def test_cbr_attackers_agree_execute_and_carry_on_without_their_coordinato
 
         # 4. The survivor's view drops it at once; it coordinates under a higher epoch.
         left = await match.wait(
-            lambda item: item == f"peer {survivor} {coordinator} left", "peer left", since=since
+            _line(f"peer {survivor} {coordinator} left"), "peer left", since=since
         )
         assert left.at - killed_at <= LIVELINESS_DROP
         taken_over = await match.wait(
