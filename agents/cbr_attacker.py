@@ -309,8 +309,11 @@ class CBRAttacker:
         reuse = self.reuse
         if self.state == "ADAPT" and reuse is not None and reuse.play is not None:
             target = reuse.adapted[self.name]
-            if view.distance_to(target) <= ARRIVAL_TOLERANCE:
-                getter = reuse.play.robot_of(reuse.play.case.getter_role)
+            getter = reuse.play.robot_of(reuse.play.case.getter_role)
+            # A ball getter that already holds the ball is where the case wants it: the ball
+            # moves with it, so walking to a spot relative to the ball would never arrive.
+            arrived = view.distance_to(target) <= ARRIVAL_TOLERANCE
+            if arrived or (view.holding and getter == self.name):
                 if self.positioning == "independent" or getter == self.name:
                     reuse.ready.add(self.name)
                     self._send(Ready, robot=self.name)
