@@ -16,7 +16,7 @@ $(VENV)/.bench-installed: $(VENV)/.installed
 	touch $@
 
 run: $(VENV)/.installed
-	$(VENV)/bin/cbrsoccer demo
+	$(VENV)/bin/cbrsoccer run --scenario 3 --approach cbr --trials 5 --seed 1 --db cbrsoccer.db --run make-run
 
 test: $(VENV)/.installed
 	$(PY) -m pytest

@@ -277,3 +277,22 @@ class Abort(CoordinationMessage):
     TYPE: ClassVar[str] = "abort"
     robot: str
     reason: str
+
+
+# --- referee ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TrialRecorded(Message):
+    """The referee ended a trial and wrote it (on `referee/trial`): the trial's id on the
+    bus (`trial`) and its row in the database (run, scenario, approach, number).
+    `recorded` is False when the row was there already, so nothing was written."""
+
+    TYPE: ClassVar[str] = "trial_recorded"
+    trial: int
+    run: str
+    scenario: str
+    approach: str
+    number: int
+    outcome: str
+    recorded: bool = True

@@ -21,6 +21,8 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("sim", "field_sim.cli", "run the field simulator process over Zenoh"),
     ("robot", "agents.cli", "run one robot: its brain over Zenoh"),
     ("scoreboard", "referee.cli", "the referee's scoreboard over a database"),
+    ("referee", "referee.referee_cli", "run the trials of a run over Zenoh and record them"),
+    ("run", "launcher.run", "a match: router, simulator, referee and robots as processes"),
     ("experiment", "launcher.experiment", "the paper's experiment in process, on all cores"),
 )
 

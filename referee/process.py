@@ -1,0 +1,499 @@
+"""The referee process: the trials of a run, played over the bus and recorded (DESIGN.md §8).
+
+For each trial: reset the simulator to the scenario with the trial's seed, start it once
+the reset is confirmed, judge the simulator's events (and its status, for the simulated
+time: timeout) through a `TrialJudge`, stop the world on an outcome, and record the trial
+in one transaction before the next one begins. Besides the events, the referee overhears
+the attack team: the cases its coordinators send (Table 3) and each attacker's last
+belief of the trial, which counts its back-ups (Table 2).
+
+`TrialWatch` is one trial, sans-I/O: it is fed the bus messages and the current wall time
+and says which controls to publish. Controls may be lost (chaos drops messages), so a
+reset or a start that is not confirmed within `RESEND_AFTER` is sent again; both are
+idempotent in the simulator. `RefereeProcess` is the thin asyncio shell around it.
+
+Trials have two numbers. `number` is the trial's place in the run (0, 1, ...: its seed and
+its row in the database). The *wire* trial is the id the trial has on the bus; it grows by
+one for every trial played on a match and starts above every trial the simulator and the
+robots have seen, because a robot resets its brain only when the trial id of its percepts
+changes, and answers no tick it has answered already: a resumed referee that played a
+half-played trial again under the same id would leave the robots deaf.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Final, Literal
+
+from bus.errors import KeyExprError
+from bus.keys import MatchKeys
+from bus.messages import (
+    Abort,
+    Belief,
+    CaseAssigned,
+    ControlCommand,
+    CoordinationMessage,
+    ScenarioSpec,
+    SimEvent,
+    SimStatus,
+    TrialControl,
+    TrialRecorded,
+)
+from bus.transport import Transport
+from referee.errors import RefereeError
+from referee.records import Approach, TrialRecord
+from referee.rules import TRIAL_TIMEOUT, TrialJudge
+from referee.seeds import trial_seed
+
+REFEREE_NAME: Final = "referee"
+# Wall seconds before an unconfirmed reset, start or stop is sent again.
+RESEND_AFTER: Final = 1.0
+# How many times the last trial's stop is sent before the referee leaves anyway.
+STOP_TRIES: Final = 3
+
+Phase = Literal["resetting", "starting", "playing", "ended"]
+
+
+class MatchFailure(RefereeError):
+    """The match cannot go on: a service never came or went silent (exit status 1)."""
+
+
+@dataclass(frozen=True)
+class TrialPlan:
+    """One trial to play: where it goes in the run, and its id on the bus."""
+
+    scenario_key: str
+    scenario: ScenarioSpec
+    approach: Approach
+    number: int
+    seed: int
+    wire: int
+
+    def control(self, command: ControlCommand) -> TrialControl:
+        reset = command == "reset"
+        return TrialControl(
+            sender=REFEREE_NAME,
+            time=0.0,
+            command=command,
+            trial=self.wire,
+            seed=self.seed if reset else 0,
+            scenario=self.scenario if reset else None,
+            approach=self.approach,
+        )
+
+
+@dataclass
+class TrialWatch:
+    """One trial from reset to outcome. Every input says what to publish (maybe nothing)."""
+
+    plan: TrialPlan
+    timeout: float = TRIAL_TIMEOUT
+    phase: Phase = "resetting"
+    judge: TrialJudge = field(init=False)
+    clock: str = ""
+    stopped: bool = False
+    started_at: float | None = None
+    ended_at: float | None = None
+    backups: dict[str, int] = field(default_factory=dict)
+    cases: list[CaseAssigned] = field(default_factory=list)
+    aborts: int = 0
+    _sent: tuple[ControlCommand, float, int] | None = None
+    _trial_of: dict[str, int] = field(default_factory=dict)
+    _heard: set[tuple[object, ...]] = field(default_factory=set)
+
+    def __post_init__(self) -> None:
+        self.judge = TrialJudge(timeout=self.timeout)
+
+    @property
+    def outcome(self) -> str | None:
+        return self.judge.outcome
+
+    def begin(self, now: float) -> list[TrialControl]:
+        return self._send("reset", now)
+
+    def due(self, now: float) -> list[TrialControl]:
+        """The control to send again if its confirmation is overdue."""
+        if self._sent is None:
+            return []
+        command, at, tries = self._sent
+        if now - at < RESEND_AFTER:
+            return []
+        if command == "stop" and tries >= STOP_TRIES:
+            self._sent = None  # the next trial's reset stops the world anyway
+            return []
+        return self._send(command, now, tries + 1)
+
+    def next_due(self) -> float | None:
+        """When `due` may have something to send, in wall time; None: nothing to confirm."""
+        if self._sent is None:
+            return None
+        return self._sent[1] + RESEND_AFTER
+
+    # --- the simulator ----------------------------------------------------------------
+
+    def on_event(self, event: SimEvent, now: float) -> list[TrialControl]:
+        if event.trial != self.plan.wire:
+            return []
+        if event.kind == "reset":
+            return self._reset_seen(now)
+        if event.kind == "start":
+            self._start_seen(now)
+        elif event.kind == "stop" and self.phase == "ended":
+            self._stop_seen()
+        if self.phase != "playing":
+            return []
+        if self.judge.observe(event) is not None:
+            return self._end(now)
+        return []
+
+    def on_status(self, status: SimStatus, now: float) -> list[TrialControl]:
+        if status.trial != self.plan.wire:
+            return []
+        self.clock = status.clock
+        if self.phase == "resetting" and not status.playing:
+            # The reset happened even if its event was lost on the way.
+            return self._reset_seen(now)
+        if status.playing:
+            self._start_seen(now)
+        elif self.phase == "ended":
+            self._stop_seen()
+        if self.phase == "playing" and self.judge.tick(status.time) is not None:
+            return self._end(now)
+        return []
+
+    # --- what the referee overhears of the attack team ---------------------------------
+
+    def on_belief(self, belief: Belief) -> None:
+        self._trial_of[belief.robot] = belief.trial
+        if belief.trial == self.plan.wire and self.phase != "ended":
+            self.backups[belief.robot] = belief.backups
+
+    def on_coordination(self, message: CoordinationMessage) -> None:
+        """Count cases and aborts of this trial, each once however often it is heard."""
+        # Coordination messages carry no trial: a robot's are this trial's once its beliefs
+        # are (it publishes its belief after its messages, in order, on the same session).
+        if self.phase == "ended" or self._trial_of.get(message.sender) != self.plan.wire:
+            return
+        if isinstance(message, CaseAssigned):
+            heard = ("case", message.sender, message.fence, message.case_id)
+            if heard not in self._heard:
+                self._heard.add(heard)
+                self.cases.append(message)
+        elif isinstance(message, Abort):
+            heard = ("abort", message.robot, message.fence, message.reason)
+            if heard not in self._heard:
+                self._heard.add(heard)
+                self.aborts += 1
+
+    # --- the result -------------------------------------------------------------------
+
+    def record(self) -> TrialRecord:
+        judge, plan = self.judge, self.plan
+        if judge.outcome is None:
+            raise RefereeError(f"trial {plan.number} has not ended")
+        multiple = sum(1 for case in self.cases if len(case.roles) > 1)
+        wall = 0.0
+        if self.started_at is not None and self.ended_at is not None:
+            wall = max(0.0, self.ended_at - self.started_at)
+        return TrialRecord(
+            scenario=plan.scenario_key,
+            approach=plan.approach,
+            number=plan.number,
+            seed=plan.seed,
+            outcome=judge.outcome,
+            duration=judge.ended_at if judge.ended_at is not None else 0.0,
+            defender_possession=judge.defender_possession,
+            backups=dict(sorted(self.backups.items())),
+            single_cases=len(self.cases) - multiple,
+            multiple_cases=multiple,
+            aborts=self.aborts,
+            detail={
+                "cases": [case.case_id for case in self.cases],
+                "wire_trial": plan.wire,
+                "clock": self.clock,
+                "wall_seconds": round(wall, 3),
+            },
+        )
+
+    # --- inside -----------------------------------------------------------------------
+
+    def _reset_seen(self, now: float) -> list[TrialControl]:
+        if self.phase != "resetting":
+            return []  # a second reset event: the answer to a reset sent twice
+        self.phase = "starting"
+        return self._send("start", now)
+
+    def _start_seen(self, now: float) -> None:
+        if self.phase == "starting":
+            self.phase = "playing"
+            self.started_at = now
+            self._sent = None
+
+    def _stop_seen(self) -> None:
+        self.stopped = True
+        self._sent = None
+
+    def _end(self, now: float) -> list[TrialControl]:
+        self.phase = "ended"
+        self.ended_at = now
+        return self._send("stop", now)
+
+    def _send(self, command: ControlCommand, now: float, tries: int = 1) -> list[TrialControl]:
+        self._sent = (command, now, tries)
+        return [self.plan.control(command)]
+
+
+# --- readiness ----------------------------------------------------------------------------
+
+
+class Attendance:
+    """Who is there: the simulator (its status) and each robot (its liveliness tokens)."""
+
+    def __init__(self, keys: MatchKeys, robots: Sequence[str]) -> None:
+        self.keys = keys
+        self.robots = tuple(robots)
+        self.status: SimStatus | None = None
+        self.highest_trial = 0
+        self._tokens: dict[str, set[str]] = {}
+
+    def on_status(self, status: SimStatus) -> None:
+        self.status = status
+        self.highest_trial = max(self.highest_trial, status.trial)
+
+    def on_belief(self, belief: Belief) -> None:
+        self.highest_trial = max(self.highest_trial, belief.trial)
+
+    def on_liveliness(self, key: str, alive: bool) -> None:
+        try:
+            token = self.keys.parse_alive(key)
+        except KeyExprError:
+            return
+        live = self._tokens.setdefault(token.robot, set())
+        if alive:
+            live.add(token.incarnation)
+        else:
+            live.discard(token.incarnation)
+
+    @property
+    def missing_robots(self) -> tuple[str, ...]:
+        return tuple(robot for robot in self.robots if not self._tokens.get(robot))
+
+    def missing(self) -> str | None:
+        """Who is missing, in words, or None when everyone is there."""
+        absent = []
+        if self.status is None:
+            absent.append("no status from the simulator")
+        if self.missing_robots:
+            absent.append(f"robots missing: {', '.join(self.missing_robots)}")
+        return "; ".join(absent) or None
+
+
+# --- the process --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RefereeSettings:
+    """A run's part that this referee plays: scenario × approach, trials 0 to trials-1."""
+
+    run: str
+    scenario_key: str
+    scenario: ScenarioSpec
+    approach: Approach
+    trials: int
+    run_seed: int
+    timeout: float = TRIAL_TIMEOUT
+    # Wall seconds: how long to wait for everyone, and for a word from the simulator.
+    ready_timeout: float = 30.0
+    stall_timeout: float = 10.0
+
+
+Recorder = Callable[[TrialRecord], bool]
+
+
+class RefereeProcess:
+    """The referee on a transport: `await run(todo, stop)` plays the trials numbered `todo`."""
+
+    def __init__(
+        self,
+        transport: Transport,
+        keys: MatchKeys,
+        settings: RefereeSettings,
+        recorder: Recorder,
+        *,
+        emit: Callable[[str], None],
+        clock: Callable[[], float] | None = None,
+    ) -> None:
+        self.transport = transport
+        self.keys = keys
+        self.settings = settings
+        self.attendance = Attendance(keys, [pose.name for pose in settings.scenario.robots])
+        self.watch: TrialWatch | None = None
+        self._recorder = recorder
+        self._emit = emit
+        self._now = clock or asyncio.get_running_loop().time
+        self._wake = asyncio.Event()
+        self._last_status: float | None = None
+
+    def open(self) -> None:
+        t, k = self.transport, self.keys
+        t.subscribe(k.sim_status, self._on_status, SimStatus)
+        t.subscribe(k.sim_event, self._on_event, SimEvent)
+        t.subscribe(k.belief_all("attack"), self._on_belief, Belief)
+        t.subscribe(k.coord("attack"), self._on_coordination, CoordinationMessage)
+        t.subscribe_liveliness(k.alive_all(), self._on_liveliness)
+
+    async def run(self, todo: Sequence[int], stop: asyncio.Event) -> int:
+        """Play and record the trials numbered `todo`; returns how many were recorded.
+
+        MatchFailure when a service is missing past `ready_timeout` or the simulator is
+        silent past `stall_timeout`. Returns early, recording nothing half-played, if `stop`
+        is set.
+        """
+        s = self.settings
+        stopper = asyncio.ensure_future(self._wake_on(stop))
+        recorded = 0
+        try:
+            await self._until_present(stop, "not ready")
+            if stop.is_set():
+                return 0
+            first_wire = self.attendance.highest_trial + 1
+            self._emit(
+                f"referee ready: match {self.keys.match}, run {s.run}, scenario {s.scenario_key}"
+                f", {s.approach}, {len(todo)} of {s.trials} trials to play"
+            )
+            for index, number in enumerate(todo):
+                if index:
+                    await self._until_present(stop, f"before trial {number}")
+                if stop.is_set():
+                    break
+                plan = TrialPlan(
+                    s.scenario_key,
+                    s.scenario,
+                    s.approach,
+                    number,
+                    trial_seed(s.run_seed, s.scenario_key, s.approach, number),
+                    first_wire + index,
+                )
+                record = await self._play(plan, stop)
+                if record is None:
+                    break
+                recorded += self._record(plan, record)
+            await self._stop_last(stop)
+        finally:
+            stopper.cancel()
+        return recorded
+
+    async def _play(self, plan: TrialPlan, stop: asyncio.Event) -> TrialRecord | None:
+        watch = self.watch = TrialWatch(plan, timeout=self.settings.timeout)
+        self._publish(watch.begin(self._now()))
+        self._last_status = self._now()
+        while watch.outcome is None:
+            if stop.is_set():
+                return None
+            self._check_stall()
+            await self._sleep_until(self._deadline(watch))
+            self._publish(watch.due(self._now()))
+        return watch.record()
+
+    def _record(self, plan: TrialPlan, record: TrialRecord) -> bool:
+        written = self._recorder(record)
+        s = self.settings
+        note = "" if written else " (already recorded)"
+        self._emit(
+            f"trial {plan.number + 1}/{s.trials} {record.outcome} {record.duration:.1f}s "
+            f"possession {record.defender_possession}{note}"
+        )
+        self.transport.publish(
+            self.keys.referee_trial,
+            TrialRecorded(
+                sender=REFEREE_NAME,
+                time=record.duration,
+                trial=plan.wire,
+                run=s.run,
+                scenario=record.scenario,
+                approach=record.approach,
+                number=record.number,
+                outcome=record.outcome,
+                recorded=written,
+            ),
+        )
+        return written
+
+    async def _stop_last(self, stop: asyncio.Event) -> None:
+        """Leave the world stopped: wait (bounded) for the last stop to be confirmed."""
+        watch = self.watch
+        while watch is not None and watch.next_due() is not None and not stop.is_set():
+            await self._sleep_until(watch.next_due())
+            self._publish(watch.due(self._now()))
+
+    async def _until_present(self, stop: asyncio.Event, what: str) -> None:
+        deadline = self._now() + self.settings.ready_timeout
+        while not stop.is_set():
+            missing = self.attendance.missing()
+            if missing is None:
+                return
+            if self._now() >= deadline:
+                raise MatchFailure(f"{what} after {self.settings.ready_timeout:g} s: {missing}")
+            await self._sleep_until(deadline)
+
+    def _deadline(self, watch: TrialWatch) -> float:
+        assert self._last_status is not None
+        stall = self._last_status + self.settings.stall_timeout
+        resend = watch.next_due()
+        return stall if resend is None else min(stall, resend)
+
+    def _check_stall(self) -> None:
+        last = self._last_status
+        if last is not None and self._now() - last >= self.settings.stall_timeout:
+            raise MatchFailure(
+                f"no status from the simulator for {self.settings.stall_timeout:g} s "
+                f"during trial {self.watch.plan.number if self.watch else '?'}"
+            )
+
+    async def _sleep_until(self, deadline: float | None) -> None:
+        self._wake.clear()
+        timeout = None if deadline is None else max(0.0, deadline - self._now())
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(self._wake.wait(), timeout)
+
+    async def _wake_on(self, stop: asyncio.Event) -> None:
+        await stop.wait()
+        self._wake.set()
+
+    def _publish(self, controls: list[TrialControl]) -> None:
+        for control in controls:
+            self.transport.publish(self.keys.referee_control, control)
+
+    # --- bus handlers -----------------------------------------------------------------
+
+    def _on_status(self, _key: str, status: SimStatus) -> None:
+        self._last_status = self._now()
+        self.attendance.on_status(status)
+        if self.watch is not None:
+            self._publish(self.watch.on_status(status, self._now()))
+        self._wake.set()
+
+    def _on_event(self, _key: str, event: SimEvent) -> None:
+        if self.watch is not None:
+            self._publish(self.watch.on_event(event, self._now()))
+            if self.watch.outcome is not None:
+                self._wake.set()
+
+    def _on_belief(self, key: str, belief: Belief) -> None:
+        # A belief must come from the robot whose key it is on.
+        if belief.robot != f"attack-{key.rsplit('/', 1)[-1]}" or belief.sender != belief.robot:
+            return
+        self.attendance.on_belief(belief)
+        if self.watch is not None:
+            self.watch.on_belief(belief)
+
+    def _on_coordination(self, _key: str, message: CoordinationMessage) -> None:
+        if self.watch is not None:
+            self.watch.on_coordination(message)
+
+    def _on_liveliness(self, key: str, alive: bool) -> None:
+        self.attendance.on_liveliness(key, alive)
+        self._wake.set()

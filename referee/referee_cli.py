@@ -1,0 +1,216 @@
+"""`cbrsoccer referee` (also `python -m referee`): play a run's trials over Zenoh and record them.
+
+    cbrsoccer referee --router tcp/127.0.0.1:7447 --match local --db cbrsoccer.db \\
+        --run NAME --scenario {1,2,3,4,FILE} --approach {cbr,reactive} --trials 10 --seed 1
+
+Opens (or creates) the database and the run (the run of that name is resumed if its seed
+is the same), waits for the simulator's status and every robot's liveliness token, prints
+`referee ready: ...`, then plays every trial of the scenario and approach that is not
+recorded yet, printing one line per trial (`trial 3/10 goal 12.4s possession 1`: trial 3
+of 10 is the one numbered 2 in the database). Exit status 0 once all are recorded; 2 for a
+bad flag, scenario or database (one line on stderr, nothing started); 1 when the router,
+the simulator or a robot is missing or goes silent (one line naming who); 130 or 143 when
+interrupted by SIGINT or SIGTERM. Whenever it stops, every trial it printed is recorded
+and a trial it had not finished is not: run it again to resume.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import math
+import signal
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Final
+
+from bus.zenoh_transport import DEFAULT_ENDPOINT
+
+if TYPE_CHECKING:
+    from bus.keys import MatchKeys
+    from referee.process import RefereeSettings
+    from referee.store import Run, Store
+
+APPROACHES: Final = ("cbr", "reactive")
+# Above this the referee would spend hours; the wire ids stay far from any limit.
+MAX_TRIALS: Final = 1_000_000
+
+
+def _count(text: str) -> int:
+    if not text.isdigit() or not 1 <= int(text) <= MAX_TRIALS:
+        raise argparse.ArgumentTypeError(f"expected a whole number from 1 to {MAX_TRIALS}")
+    return int(text)
+
+
+def _seed(text: str) -> int:
+    if not text.isdigit() or int(text) > 2**63 - 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number from 0 to 2^63-1, got {text!r}")
+    return int(text)
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0.0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--router",
+        default=DEFAULT_ENDPOINT,
+        metavar="ENDPOINT",
+        help=f"the Zenoh router (default {DEFAULT_ENDPOINT})",
+    )
+    parser.add_argument("--match", default="local", metavar="NAME", help="default local")
+    parser.add_argument("--db", required=True, metavar="FILE", help="SQLite results database")
+    parser.add_argument("--run", required=True, metavar="NAME", help="the run to play or resume")
+    parser.add_argument("--scenario", required=True, metavar="N|FILE", help="1-4 or a TOML file")
+    parser.add_argument("--approach", required=True, choices=APPROACHES)
+    parser.add_argument("--trials", type=_count, default=10, help="trials in the run (default 10)")
+    parser.add_argument("--seed", type=_seed, required=True, help="the run's seed")
+    parser.add_argument(
+        "--timeout",
+        type=_seconds,
+        default=60.0,
+        metavar="SECONDS",
+        help="a trial's limit in simulated seconds (default 60)",
+    )
+    parser.add_argument(
+        "--ready-timeout",
+        type=_seconds,
+        default=30.0,
+        metavar="SECONDS",
+        help="how long to wait for the simulator and the robots (default 30)",
+    )
+    parser.add_argument(
+        "--connect-timeout",
+        type=_seconds,
+        default=10.0,
+        metavar="SECONDS",
+        help="how long to keep trying to reach the router (default 10)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    # Heavy imports wait until the command runs, so that `--help` stays quick.
+    from bus.errors import BusError
+    from bus.keys import MatchKeys
+    from bus.zenoh_transport import check_endpoint
+    from field_sim.errors import FieldSimError
+    from field_sim.scenarios import load_scenario
+    from referee.errors import RefereeError
+    from referee.process import RefereeSettings
+    from referee.store import Store
+
+    try:
+        keys = MatchKeys(args.match)
+        check_endpoint(args.router)
+        scenario = load_scenario(args.scenario)
+        _check_db_path(args.db)
+        store = Store.open(args.db)
+    except (BusError, FieldSimError, RefereeError) as error:
+        return _fail(str(error), 2)
+    settings = RefereeSettings(
+        run=args.run,
+        scenario_key=args.scenario,
+        scenario=scenario,
+        approach=args.approach,
+        trials=args.trials,
+        run_seed=args.seed,
+        timeout=args.timeout,
+        ready_timeout=args.ready_timeout,
+    )
+    with store:
+        try:
+            run_row = store.start_run(args.run, seed=args.seed, settings=run_settings(settings))
+            done = store.recorded(run_row, args.scenario, args.approach)
+        except RefereeError as error:
+            return _fail(str(error), 2)
+        todo = [number for number in range(args.trials) if number not in done]
+        if todo:
+            status = asyncio.run(_serve(args, keys, settings, store, run_row, todo))
+            if status != 0:
+                return status
+        store.finish_run(run_row)
+    _say(f"referee done: run {args.run}, {args.trials} trials recorded")
+    return 0
+
+
+def run_settings(settings: RefereeSettings) -> dict[str, object]:
+    """What the database keeps of how a match run was played."""
+    return {
+        "kind": "match",
+        "scenario": settings.scenario_key,
+        "approach": settings.approach,
+        "trials": settings.trials,
+        "timeout": settings.timeout,
+    }
+
+
+async def _serve(
+    args: argparse.Namespace,
+    keys: MatchKeys,
+    settings: RefereeSettings,
+    store: Store,
+    run_row: Run,
+    todo: list[int],
+) -> int:
+    from bus.errors import TransportError
+    from bus.zenoh_transport import ZenohTransport
+    from referee.process import MatchFailure, RefereeProcess
+    from referee.records import TrialRecord
+
+    loop = asyncio.get_running_loop()
+    stop = asyncio.Event()
+    signalled: list[int] = []
+
+    def on_signal(signum: int) -> None:
+        signalled.append(signum)
+        stop.set()
+
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        loop.add_signal_handler(signum, on_signal, signum)
+    try:
+        transport = await asyncio.to_thread(
+            ZenohTransport.open, args.router, loop=loop, connect_timeout=args.connect_timeout
+        )
+    except TransportError as error:
+        return _fail(str(error), 1)
+
+    def record(trial: TrialRecord) -> bool:
+        return store.record(run_row, trial)
+
+    try:
+        referee = RefereeProcess(transport, keys, settings, record, emit=_say)
+        referee.open()
+        recorded = await referee.run(todo, stop)
+    except MatchFailure as error:
+        return _fail(str(error), 1)
+    finally:
+        transport.close()
+    if signalled:
+        left = len(todo) - recorded
+        _fail(f"interrupted: {recorded} trials recorded, {left} left for the next run", 0)
+        return 128 + signalled[0]
+    return 0
+
+
+def _check_db_path(db: str) -> None:
+    from referee.store import MEMORY, StoreError
+
+    parent = Path(db).parent
+    if db != MEMORY and not parent.is_dir():
+        raise StoreError(f"cannot create {db}: there is no directory {parent}")
+
+
+def _say(line: str) -> None:
+    print(line, flush=True)
+
+
+def _fail(message: str, status: int) -> int:
+    print(f"referee: {message}", file=sys.stderr, flush=True)
+    return status
