@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import logging
 import os
 import secrets
@@ -134,7 +135,9 @@ def _check_names(match: str, name: str, router: str) -> None:
 
 
 def _say(line: str) -> None:
-    print(line, flush=True)
+    # Nobody reads the milestones any more (a closed pipe): the robot plays on regardless.
+    with contextlib.suppress(BrokenPipeError, ValueError):
+        print(line, flush=True)
 
 
 def _fail(message: str) -> int:

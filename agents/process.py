@@ -44,7 +44,7 @@ from typing import Literal, TypeVar
 from agents.brain import Brain
 from agents.cbr_attacker import CBRAttacker, Positioning
 from agents.players import Keeper, ReactiveAttacker
-from bus.errors import KeyExprError
+from bus.errors import EncodeError, KeyExprError
 from bus.keys import AliveKey, MatchKeys
 from bus.messages import (
     Abort,
@@ -271,13 +271,14 @@ class RobotProcess:
         command = tick.command if tick is not None else _stop(self.name, percept)
         if command.tick != percept.tick or command.sender != self.name:
             command = dataclasses.replace(command, tick=percept.tick, sender=self.name)
-        self.transport.publish(self._cmd_key, command)
+        if not self._publish(self._cmd_key, command):
+            # The simulator waits for a command: a stop is better than none.
+            self._publish(self._cmd_key, _stop(self.name, percept))
         self._publish_coordination(tick.messages if tick is not None else [])
         belief = self._guard("belief", self.brain.belief)
         if belief is not None:
-            self.transport.publish(
-                self._belief_key, dataclasses.replace(belief, incarnation=self.incarnation)
-            )
+            stamped = dataclasses.replace(belief, incarnation=self.incarnation)
+            self._publish(self._belief_key, stamped)
         self._after_input()
 
     # --- teammates ------------------------------------------------------------------
@@ -359,7 +360,16 @@ class RobotProcess:
     def _publish_coordination(self, messages: list[Message]) -> None:
         for message in messages:
             self.milestones.sent(message)
-            self.transport.publish(self._coord_key, message)
+            self._publish(self._coord_key, message)
+
+    def _publish(self, key: str, message: Message) -> bool:
+        """Publish, or drop (logged once) a message the codec cannot carry: a brain's bug."""
+        try:
+            self.transport.publish(key, message)
+        except EncodeError as error:
+            self._drop(key, "encode_error", f"cannot send a {type(message).__name__}: {error}")
+            return False
+        return True
 
     def _guard(self, what: str, call: Callable[[], T]) -> T | None:
         """`call()`, or None if the brain raised: logged once per handler, never fatal."""

@@ -87,6 +87,7 @@ class RecordingBrain:
         self.liveliness: list[tuple[str, bool]] = []
         self.saw = asyncio.Event()
         self.say: list[Message] = []
+        self.vx: Any = 10.0
 
     def on_percept(self, percept: Percept) -> Tick:
         self.percepts.append(percept)
@@ -94,7 +95,7 @@ class RecordingBrain:
         if self.fail:
             raise RuntimeError("a bug in the brain")
         # A wrong tick on purpose: the process must answer for the percept's tick.
-        command = MotorCommand(self.name, percept.time, 0, "walk", vx=10.0)
+        command = MotorCommand(self.name, percept.time, 0, "walk", vx=self.vx)
         return Tick(command, list(self.say))
 
     def on_message(self, message: Message) -> list[Message]:
@@ -214,6 +215,14 @@ async def test_a_failing_brain_is_logged_once_and_the_robot_still_answers(
         "attack-1: the brain's on_message failed (logged once)",
     ]
     assert rig.dropped == {("on_percept", "brain_error"): 2, ("on_message", "brain_error"): 2}
+
+
+async def test_a_command_the_codec_cannot_carry_becomes_a_stop() -> None:
+    rig = Rig()
+    rig.brain.vx = np.float32(1.0)  # a brain's bug: msgpack carries no numpy scalars
+    rig.other.publish(K.percept("attack-1"), percept(3))
+    assert await rig.answered(3) == MotorCommand("attack-1", percept(3).time, 3, "stop")
+    assert rig.dropped == {(K.cmd("attack-1"), "encode_error"): 1}
 
 
 async def test_a_restarted_teammate_stays_present_while_its_old_token_lingers() -> None:
