@@ -25,6 +25,11 @@ SHOOTING_RANGE = 2200.0
 DODGE_ANGLE = math.radians(45.0)
 DODGE_STEP = 450.0
 DODGE_TIME = 3.0
+# Nobody has the ball: the robot farther from it by this much leaves it to its teammate and
+# waits behind and beside the ball.
+YIELD_MARGIN = 150.0
+SUPPORT_BEHIND = 500.0
+SUPPORT_ASIDE = 700.0
 # A robot backing up keeps this far from the ball.
 BACK_UP_DISTANCE = 900.0
 
@@ -83,9 +88,20 @@ class ReactivePlayer:
                 self.backups += 1
             return self._back_up(view, holder)
         self._backing = False
+        mine = view.distance_to(view.ball)
+        if any(math.dist(m.position, view.ball) + YIELD_MARGIN < mine for m in mates):
+            # A teammate is nearer the ball: support it instead of fighting it for the ball.
+            return self._support(view)
         return skills.get_ball(
             view, skills.heading_to(view.ball, skills.goal_centre(self.defending))
         )
+
+    def _support(self, view: View) -> MotorCommand:
+        """Stand off the ball, behind it and to the side nearer the field's middle."""
+        sign = 1.0 if self.defending == "yellow" else -1.0
+        side = -1.0 if view.ball[1] > 0 else 1.0
+        spot = (view.ball[0] - sign * SUPPORT_BEHIND, view.ball[1] + side * SUPPORT_ASIDE)
+        return skills.go_to(view, skills.clamp_to_field(spot, 200.0))
 
     def _back_up(self, view: View, holder: Mate | None) -> MotorCommand:
         away_from = holder.position if holder is not None else view.ball
