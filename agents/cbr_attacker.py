@@ -313,13 +313,13 @@ class CBRAttacker:
             # A ball getter that already holds the ball is where the case wants it: the ball
             # moves with it, so walking to a spot relative to the ball would never arrive.
             arrived = view.distance_to(target) <= ARRIVAL_TOLERANCE
-            if arrived or (view.holding and getter == self.name):
-                if self.positioning == "independent" or getter == self.name:
-                    reuse.ready.add(self.name)
-                    self._send(Ready, robot=self.name)
-                    if self.positioning == "independent":
-                        self._enter("WAIT_AT_POS", view.time)
-                    self._start_if_ready(view.time)
+            reports = self.positioning == "independent" or getter == self.name
+            if reports and (arrived or (view.holding and getter == self.name)):
+                reuse.ready.add(self.name)
+                self._send(Ready, robot=self.name)
+                if self.positioning == "independent":
+                    self._enter("WAIT_AT_POS", view.time)
+                self._start_if_ready(view.time)
             if self.state == "ADAPT":
                 # Walk round the ball, not through it: the case needs it where it is.
                 return skills.go_to(view, skills.detour(view, target, view.ball))
