@@ -206,13 +206,18 @@ class CBRAttacker:
         election = self.election
         if not election.admits(message.fence):
             return
-        if isinstance(message, CoordinatorElected):
-            if election.adopt(message.fence, message.coordinator, now):
+        if isinstance(message, CoordinatorElected | CaseAssigned):
+            named = (
+                message.coordinator if isinstance(message, CoordinatorElected) else message.sender
+            )
+            if election.adopt(message.fence, named, now):
                 self._drop_case(now)
+            elif message.fence == election.fence and election.coordinator is None:
+                # We learnt of this epoch from a belief before its announcement arrived.
+                election.coordinator = named
+        if isinstance(message, CoordinatorElected):
             return
         if isinstance(message, CaseAssigned):
-            if election.adopt(message.fence, message.sender, now):
-                self._drop_case(now)
             if message.sender != election.coordinator:
                 self._abort(f"case from {message.sender}, not coordinator {election.coordinator}")
                 return
@@ -230,7 +235,7 @@ class CBRAttacker:
             return
         if isinstance(message, Abort | EpochEnded):
             self._drop_case(now)
-            election.coordinator = None
+            election.end()
         elif isinstance(message, Ready):
             if message.robot not in reuse.roles:
                 self._abort(f"ready from {message.robot}, who is not in the case")
@@ -271,7 +276,7 @@ class CBRAttacker:
         if now - self.state_since > STATE_TIMEOUT[self.state]:
             if self.state == "WAIT_END" and reuse.play is None:
                 self._drop_case(now)  # never heard the end: just go back
-                self.election.coordinator = None
+                self.election.end()
             else:
                 self._abort(f"timeout in {self.state}")
             return
@@ -358,7 +363,7 @@ class CBRAttacker:
             return
         self._send(EpochEnded)
         self._drop_case(now)
-        self.election.coordinator = None
+        self.election.end()
 
     # --- helpers ----------------------------------------------------------------------
 
@@ -367,7 +372,7 @@ class CBRAttacker:
         if self.election.fence != NO_EPOCH:
             self._send(Abort, robot=self.name, reason=reason)
         self._drop_case(self._now())
-        self.election.coordinator = None
+        self.election.end()
 
     def _drop_case(self, now: float) -> None:
         self.reuse = None

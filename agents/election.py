@@ -23,15 +23,21 @@ class Election:
         self.fence: Fence = NO_EPOCH
         self.coordinator: str | None = None
         self.adopted_at = 0.0
+        self.ended = False  # the current epoch ended or was aborted: nothing more in it counts
         self.stale = 0  # messages ignored by fencing
 
     def reset(self) -> None:
         """A new trial: no coordinator, but the fence stays (old messages stay old)."""
+        self.end()
+
+    def end(self) -> None:
+        """The epoch is over: wait for a newer one (a late or repeated message of it is old)."""
         self.coordinator = None
+        self.ended = True
 
     def admits(self, fence: Fence) -> bool:
-        """False for a message of an older epoch: it is ignored (and counted)."""
-        if fence < self.fence:
+        """False for a message of an older (or ended) epoch: it is ignored (and counted)."""
+        if fence < self.fence or (fence == self.fence and self.ended):
             self.stale += 1
             return False
         return True
@@ -41,6 +47,7 @@ class Election:
         if fence <= self.fence:
             return False
         self.fence, self.coordinator, self.adopted_at = fence, coordinator, now
+        self.ended = False
         return True
 
     def next_fence(self, selector: str) -> Fence:

@@ -249,7 +249,12 @@ class ZenohTransport:
         def on_sample(sample: zenoh.Sample) -> None:
             inbox.put((deliver, str(sample.key_expr), sample.payload.to_bytes()))
 
-        declared = self.session.declare_subscriber(key_expr, on_sample)
+        # indirect=False: run on Zenoh's receiving thread rather than one thread per
+        # subscriber, so messages from one sender keep their order across keys (the callback
+        # only appends to the bounded inbox, so it never blocks that thread).
+        declared = self.session.declare_subscriber(
+            key_expr, zenoh.handlers.Callback(on_sample, indirect=False)
+        )
         subscription = _Subscription(key_expr, declared.undeclare)
         self._owned.append(subscription)
         return subscription
@@ -279,7 +284,7 @@ class ZenohTransport:
             inbox.put((deliver, str(sample.key_expr), alive))
 
         declared = self.session.liveliness().declare_subscriber(
-            key_expr, on_sample, history=history
+            key_expr, zenoh.handlers.Callback(on_sample, indirect=False), history=history
         )
         subscription = _Subscription(key_expr, declared.undeclare)
         self._owned.append(subscription)

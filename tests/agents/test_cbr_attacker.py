@@ -280,3 +280,30 @@ def test_wait_at_pos_times_out() -> None:
         if team.sent(Abort):
             break
     assert team.sent(Abort)[0].reason == "timeout in WAIT_AT_POS"
+
+
+def test_a_repeated_case_of_an_ended_epoch_does_not_restart_it() -> None:
+    team = Team.of()
+    _play_the_pass(team)
+    (case,) = team.sent(CaseAssigned)
+    brain = team.brains["attack-2"]
+    assert brain.state == "INITIAL"
+    brain.on_message(case)  # a duplicate arriving late
+    assert brain.state == "INITIAL" and brain.reuse is None
+
+
+def test_an_epoch_first_seen_in_a_belief_takes_its_coordinator_from_the_late_announcement() -> None:
+    team = Team.of()
+    a = team.brains["attack-1"]
+    team.begin({"attack-1": (-900.0, 0.0, 0.0), "attack-2": RECEIVER_SPOT}, (0.0, 0.0),
+               opponents=[DEFENDER])  # fmt: skip
+    elected = team.sent(CoordinatorElected)[0]
+    fresh = CBRAttacker("attack-2", a.case_base, a.retriever)
+    belief = a.belief()
+    assert belief is not None
+    fresh.on_message(belief)  # the belief overtook the announcement
+    assert fresh.election.fence == elected.fence and fresh.election.coordinator is None
+    fresh.on_message(elected)
+    assert fresh.election.coordinator == "attack-1"
+    fresh.on_message(team.sent(CaseAssigned)[0])
+    assert fresh.reuse is not None and fresh.state == "ADAPT"
