@@ -332,7 +332,7 @@ class Progress:
         self._redraw = out.isatty()
         self._drawn = False
 
-    def on_line(self, _child: Child, line: str) -> None:
+    def on_line(self, _source: object, line: str) -> None:
         found = _TRIAL_LINE.match(line)
         if found is None:
             return
