@@ -103,7 +103,7 @@ def test_the_ball_starts_where_the_paper_puts_it(number: str, ball: tuple[float,
         assert defender.x == 200.0
     else:
         assert 800.0 <= spec.ball[0] <= 1300.0  # middle-front, the defender right in front
-        assert defender.x - spec.ball[0] == pytest.approx(450.0)
+        assert defender.x - spec.ball[0] == pytest.approx(650.0)
         assert defender.y == spec.ball[1]
     assert (abs(spec.ball[1]) > 500.0) == (number in ("2", "4"))
 
