@@ -99,8 +99,12 @@ class Child:
         return f"exited with status {code}"
 
     def last_words(self) -> str:
-        """The child's last stderr line, as a suffix for a message (or nothing)."""
-        lines = [line for line in self.stderr_tail if line.strip()]
+        """The last stderr line of a child that exited with an error, as a message suffix.
+
+        Nothing for a child killed by a signal: what it last said is not why it died.
+        """
+        code = self.returncode
+        lines = [line for line in self.stderr_tail if line.strip()] if code and code > 0 else []
         return f": {lines[-1].strip()}" if lines else ""
 
     def signal(self, signum: int) -> None:

@@ -202,7 +202,7 @@ def test_a_service_that_dies_stops_the_match_and_is_named(
     assert (
         f"cbrsoccer run: attack-2 (pid {pids['attack-2']}) was killed by SIGKILL; stopping the others"
         in launcher.err
-    )
+    ), "\n".join(launcher.err)
     assert [name for name, pid in pids.items() if running(pid)] == []
 
 
@@ -220,7 +220,7 @@ def test_a_service_that_cannot_start_stops_the_launch(launch: Callable[..., Laun
         rf"cbrsoccer run: router \(pid {pid}\) exited with status 2: router: cannot listen on "
         rf"tcp/127\.0\.0\.1:{port}: .*; stopping the others",
         launcher.err[-1],
-    ), launcher.err
+    ), "\n".join(launcher.err)
 
 
 @pytest.mark.parametrize(
