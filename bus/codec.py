@@ -354,8 +354,27 @@ def _unpack(data: bytes | bytearray | memoryview) -> Any:
         raise DecodeError("not_msgpack", f"not msgpack: {error}") from None
 
 
+# Messages are immutable, so one publication delivered to several subscribers in a process
+# (every teammate hears every belief) is decoded once. Bounded: cleared when full.
+_DECODED: dict[bytes, Message] = {}
+_DECODED_LIMIT = 1024
+
+
 def decode(data: bytes | bytearray | memoryview) -> Message:
     """The message in `data`; DecodeError (with a one-line reason) for anything else."""
+    if type(data) is bytes:
+        cached = _DECODED.get(data)
+        if cached is not None:
+            return cached
+        message = _decode(data)
+        if len(_DECODED) >= _DECODED_LIMIT:
+            _DECODED.clear()
+        _DECODED[data] = message
+        return message
+    return _decode(data)
+
+
+def _decode(data: bytes | bytearray | memoryview) -> Message:
     body = _unpack(data)
     if type(body) is not dict:
         raise DecodeError("not_a_map", f"not a map but {_type_name(body)}")

@@ -172,6 +172,7 @@ def check_key_expr(key_expr: str, *, concrete: bool = False) -> str:
     return key_expr
 
 
+@lru_cache(maxsize=4096)
 def matches(key_expr: str, key: str) -> bool:
     """True when the concrete `key` is one of the keys `key_expr` names."""
     return _matches(tuple(key_expr.split("/")), tuple(key.split("/")))

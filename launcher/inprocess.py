@@ -128,6 +128,10 @@ class InProcessTrial:
         self.coordination: list[CoordinationMessage] = []
         self.last_beliefs: dict[str, Belief] = {}
         self.transports: dict[str, MemoryTransport] = {}
+        self._keys: dict[str, tuple[str, str]] = {}
+        for name in self.brains:
+            team, robot_id = name.rsplit("-", 1)
+            self._keys[name] = (self.keys.coord(team), self.keys.belief(team, robot_id))
         for name, brain in self.brains.items():
             self._wire(name, brain)
         self._tap()
@@ -182,12 +186,12 @@ class InProcessTrial:
             answer = brain.on_percept(self.sim.percept(name))
             commands[name] = answer.command
             transport = self.transports[name]
-            team, robot_id = name.rsplit("-", 1)
+            coord_key, belief_key = self._keys[name]
             for message in answer.messages:
-                transport.publish(self.keys.coord(team), message)
+                transport.publish(coord_key, message)
             belief = brain.belief()
             if belief is not None:
-                transport.publish(self.keys.belief(team, robot_id), belief)
+                transport.publish(belief_key, belief)
         outcome = None
         for event in self.sim.step(commands):
             self.events.append(event)
