@@ -309,6 +309,10 @@ class RefereeSettings:
     ready_timeout: float = 30.0
     stall_timeout: float = 10.0
 
+    def plan(self, number: int, *, wire: int) -> TrialPlan:
+        seed = trial_seed(self.run_seed, self.scenario_key, self.approach, number)
+        return TrialPlan(self.scenario_key, self.scenario, self.approach, number, seed, wire)
+
 
 Recorder = Callable[[TrialRecord], bool]
 
@@ -369,14 +373,7 @@ class RefereeProcess:
                     await self._until_present(stop, f"before trial {number}")
                 if stop.is_set():
                     break
-                plan = TrialPlan(
-                    s.scenario_key,
-                    s.scenario,
-                    s.approach,
-                    number,
-                    trial_seed(s.run_seed, s.scenario_key, s.approach, number),
-                    first_wire + index,
-                )
+                plan = s.plan(number, wire=first_wire + index)
                 record = await self._play(plan, stop)
                 if record is None:
                     break
@@ -392,6 +389,8 @@ class RefereeProcess:
         self._last_status = self._now()
         while watch.outcome is None:
             if stop.is_set():
+                # Halt the world; the trial is not recorded, and the next referee replays it.
+                self._publish([plan.control("stop")])
                 return None
             self._check_stall()
             await self._sleep_until(self._deadline(watch))

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import queue
 import re
+import select
 import signal
 import socket
 import sqlite3
@@ -172,18 +174,23 @@ def test_a_run_plays_records_scores_and_leaves_no_process(
 
 
 @pytest.mark.integration
-def test_ctrl_c_stops_every_service_and_keeps_the_trials(
-    launch: Callable[..., Launcher], tmp_path: Path
+@pytest.mark.parametrize(
+    ("signum", "status"),
+    [(signal.SIGINT, 130), (signal.SIGTERM, 143)],
+    ids=["ctrl-c", "sigterm"],
+)
+def test_a_signal_stops_every_service_and_keeps_the_trials(
+    launch: Callable[..., Launcher], tmp_path: Path, signum: signal.Signals, status: int
 ) -> None:
     launcher = launch(trials=200)
     launcher.wait_for(r"\] 1/200 ")
     pids = launcher.pids
-    launcher.process.send_signal(signal.SIGINT)
-    assert launcher.finish(timeout=30.0) == 130
+    launcher.process.send_signal(signum)
+    assert launcher.finish(timeout=30.0) == status
     assert (
-        "cbrsoccer run: SIGINT: stopping every service; the trials recorded so far are kept"
+        f"cbrsoccer run: {signum.name}: stopping every service; the trials recorded so far are kept"
         in launcher.err
-    )
+    ), "\n".join(launcher.err)
     assert sorted(pids) == sorted(SERVICES)
     assert [name for name, pid in pids.items() if running(pid)] == []
     numbers = [n for n, _, _ in trials_in(tmp_path / "results.db")]
@@ -204,6 +211,38 @@ def test_a_service_that_dies_stops_the_match_and_is_named(
         in launcher.err
     ), "\n".join(launcher.err)
     assert [name for name, pid in pids.items() if running(pid)] == []
+
+
+def wait_gone(pids: dict[str, int], timeout: float) -> list[str]:
+    """Wait (on pidfds, not a clock) until none of `pids` runs; the names still running."""
+    fds = {}
+    for name, pid in pids.items():
+        with contextlib.suppress(ProcessLookupError):  # gone already
+            fds[os.pidfd_open(pid)] = name
+    deadline = time.monotonic() + timeout
+    try:
+        while fds:
+            left = deadline - time.monotonic()
+            ready, _, _ = select.select(list(fds), [], [], max(0.0, left))
+            if not ready:
+                break
+            for fd in ready:
+                os.close(fd)
+                del fds[fd]
+        return sorted(fds.values())
+    finally:
+        for fd in fds:
+            os.close(fd)
+
+
+@pytest.mark.integration
+def test_a_killed_launcher_takes_its_services_with_it(launch: Callable[..., Launcher]) -> None:
+    launcher = launch(trials=200)
+    launcher.wait_for(r"\] 1/200 ")
+    pids = launcher.pids
+    launcher.process.kill()
+    assert launcher.finish(timeout=10.0) == -signal.SIGKILL
+    assert wait_gone(pids, timeout=20.0) == []
 
 
 @pytest.mark.integration
