@@ -445,11 +445,10 @@ class RefereeProcess:
         return stall if resend is None else min(stall, resend)
 
     def _check_stall(self) -> None:
-        last = self._last_status
-        if last is not None and self._now() - last >= self.settings.stall_timeout:
+        last, watch, limit = self._last_status, self.watch, self.settings.stall_timeout
+        if watch is not None and last is not None and self._now() - last >= limit:
             raise MatchFailure(
-                f"no status from the simulator for {self.settings.stall_timeout:g} s "
-                f"during trial {self.watch.plan.number if self.watch else '?'}"
+                f"the simulator sent no status of trial {watch.plan.number} for {limit:g} s"
             )
 
     async def _sleep_until(self, deadline: float | None) -> None:
@@ -469,11 +468,17 @@ class RefereeProcess:
     # --- bus handlers -----------------------------------------------------------------
 
     def _on_status(self, _key: str, status: SimStatus) -> None:
-        self._last_status = self._now()
+        watch = self.watch
         self.attendance.on_status(status)
-        if self.watch is not None:
-            self._publish(self.watch.on_status(status, self._now()))
-        self._wake.set()
+        if watch is None:
+            self._wake.set()
+            return
+        # Statuses of the trial only: a simulator restarted mid-trial is stalled for us.
+        if status.trial == watch.plan.wire:
+            self._last_status = self._now()
+        self._publish(watch.on_status(status, self._now()))
+        if watch.outcome is not None:
+            self._wake.set()
 
     def _on_event(self, _key: str, event: SimEvent) -> None:
         if self.watch is not None:

@@ -442,7 +442,7 @@ async def test_a_simulator_that_falls_silent_stops_the_referee() -> None:
     bus.transport("sim").publish(K.sim_status, status(0.0, False, trial=0))
     with pytest.raises(MatchFailure) as failure:
         await asyncio.wait_for(referee.run([0], asyncio.Event()), WAIT)
-    assert str(failure.value) == "no status from the simulator for 0.3 s during trial 0"
+    assert str(failure.value) == "the simulator sent no status of trial 0 for 0.3 s"
 
 
 # --- the command, as real processes over Zenoh -------------------------------------------------
