@@ -61,7 +61,9 @@ class TrialJudge:
         if robot is not None and event.kind in ("touch", "kick", "grab"):
             if event.kind == "touch":
                 self.touches[robot] = self.touches.get(robot, 0) + 1
-            if robot == DEFENDER and self.holder in (None, DEFENDER):
+            # A touch of a ball an attacker holds is no possession; taking it (grab) is.
+            free = self.holder in (None, DEFENDER) or event.kind == "grab"
+            if robot == DEFENDER and free:
                 self._count_defender(event.time)
         if event.kind == "grab":
             self.holder = robot

@@ -1,0 +1,86 @@
+"""Outcome rules and trial metrics (paper §6.1.3) from hand-written event streams."""
+
+from __future__ import annotations
+
+import pytest
+
+from bus.messages import SimEvent
+from referee.rules import TrialJudge, classify_exit
+
+
+def event(kind: str, time: float = 1.0, robot: str | None = None, x: float = 0.0,
+          y: float = 0.0, goal: str | None = None) -> SimEvent:  # fmt: skip
+    return SimEvent(sender="sim", time=time, tick=int(time * 10), trial=0, kind=kind,  # type: ignore[arg-type]
+                    robot=robot, x=x, y=y, goal=goal)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("sim_event", "outcome"),
+    [
+        (event("goal", x=2700.0, y=0.0, goal="cyan"), "goal"),
+        (event("goal", x=-2700.0, y=0.0, goal="yellow"), "out"),
+        (event("out", x=2700.0, y=650.0, goal="cyan"), "close"),
+        (event("out", x=2700.0, y=-650.0, goal="cyan"), "close"),
+        (event("out", x=2700.0, y=400.0, goal="cyan"), "close"),
+        (event("out", x=2700.0, y=650.001, goal="cyan"), "out"),
+        (event("out", x=2700.0, y=-1200.0, goal="cyan"), "out"),
+        (event("out", x=-2700.0, y=500.0, goal="yellow"), "out"),
+        (event("out", x=2000.0, y=1800.0), "out"),
+        (event("goalie_touch", robot="defend-2"), "block"),
+        (event("touch", robot="defend-1"), None),
+        (event("kick", robot="attack-1"), None),
+    ],
+    ids=["goal", "own-goal", "close-at-250-left", "close-at-250-right", "close-at-post",
+         "just-beyond-250", "wide", "own-end-line", "side-line", "goalie", "touch", "kick"],
+)  # fmt: skip
+def test_exits_are_classified_at_the_exact_boundaries(
+    sim_event: SimEvent, outcome: str | None
+) -> None:
+    assert classify_exit(sim_event, "cyan") == outcome
+
+
+def test_a_trial_ends_at_its_first_outcome_and_ignores_what_follows() -> None:
+    judge = TrialJudge()
+    assert judge.observe(event("kick", 2.0, "attack-1")) is None
+    assert judge.observe(event("goalie_touch", 3.5, "defend-2")) == "block"
+    assert judge.observe(event("goal", 3.6, goal="cyan")) is None
+    assert (judge.outcome, judge.ended_at) == ("block", 3.5)
+
+
+def test_no_outcome_within_the_limit_is_a_timeout() -> None:
+    judge = TrialJudge(timeout=60.0)
+    assert judge.tick(59.9) is None
+    assert judge.tick(60.0) == "timeout"
+    assert (judge.outcome, judge.ended_at) == ("timeout", 60.0)
+    assert judge.observe(event("goal", 60.1, goal="cyan")) is None
+
+
+def test_defender_possession_counts_contacts_a_second_apart() -> None:
+    judge = TrialJudge()
+    stream = [
+        event("touch", 1.0, "defend-1"),
+        event("touch", 1.2, "defend-1"),  # the same push
+        event("kick", 1.4, "defend-1"),  # the kick of that contact
+        event("touch", 5.0, "defend-1"),  # a new possession
+        event("grab", 9.0, "defend-1"),
+        event("kick", 9.5, "defend-1"),
+    ]
+    for e in stream:
+        judge.observe(e)
+    assert judge.defender_possession == 3
+
+
+def test_touching_a_ball_an_attacker_holds_is_not_possession() -> None:
+    judge = TrialJudge()
+    for e in [
+        event("grab", 1.0, "attack-1"),
+        event("touch", 2.0, "defend-1"),
+        event("touch", 4.0, "defend-1"),
+        event("kick", 5.0, "attack-1"),
+        event("touch", 7.0, "defend-1"),
+        event("grab", 9.0, "attack-2"),
+        event("grab", 10.5, "defend-1"),  # a steal is possession
+    ]:
+        judge.observe(e)
+    assert judge.defender_possession == 2
+    assert judge.touches == {"defend-1": 3}
