@@ -249,7 +249,11 @@ async def _start_services(plan: Plan, table: ProcessTable, progress: Progress) -
         services.append(await _start(table, robot_spec(plan, endpoint, team, number, role)))
     await table.until_ready(services, timeout)
     referee = await _start(table, referee_spec(plan, endpoint), progress.on_line)
-    await table.until_ready([referee], timeout)
+    try:
+        await table.until_ready([referee], timeout)
+    except ServiceFailed:
+        if referee.returncode != 0:
+            raise  # else it found nothing left to play: the supervisor sees it done
 
 
 async def _supervise(table: ProcessTable) -> None:

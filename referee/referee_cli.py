@@ -135,7 +135,10 @@ def run(args: argparse.Namespace) -> int:
             status = asyncio.run(_serve(args, keys, settings, store, run_row, todo))
             if status != 0:
                 return status
-        store.finish_run(run_row)
+        try:
+            store.finish_run(run_row)
+        except RefereeError as error:
+            return _fail(str(error), 1)
     _say(f"referee done: run {args.run}, {args.trials} trials recorded")
     return 0
 
@@ -163,6 +166,7 @@ async def _serve(
     from bus.zenoh_transport import ZenohTransport
     from referee.process import MatchFailure, RefereeProcess
     from referee.records import TrialRecord
+    from referee.store import StoreError
 
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()
@@ -188,7 +192,8 @@ async def _serve(
         referee = RefereeProcess(transport, keys, settings, record, emit=_say)
         referee.open()
         recorded = await referee.run(todo, stop)
-    except MatchFailure as error:
+    except (MatchFailure, StoreError) as error:
+        # Not the user's input: a service missing, or a database that stopped taking writes.
         return _fail(str(error), 1)
     finally:
         transport.close()
