@@ -208,7 +208,9 @@ class RobotProcess:
         self.transport = transport
         self.incarnation = incarnation
         self.keys = MatchKeys(spec.match)
-        self.answered: tuple[int, int] | None = None  # (trial, tick) of the last answer
+        # (trial, tick, playing) of the last answer: a paused simulator repeats its tick, and
+        # the first playing percept of a trial shares its tick with the paused ones before it.
+        self.answered: tuple[int, int, bool] | None = None
         self._emit = emit if emit is not None else _discard
         self.milestones = Milestones(brain, self._emit)
         self._observe = observe
@@ -261,9 +263,9 @@ class RobotProcess:
 
     def answer(self, percept: Percept) -> None:
         """Run the brain on `percept` and publish command, coordination messages, belief."""
-        now = (percept.trial, percept.tick)
+        now = (percept.trial, percept.tick, percept.playing)
         last = self.answered
-        if last is not None and last[0] == now[0] and now[1] <= last[1]:
+        if last is not None and last[0] == now[0] and now[1:] <= last[1:]:
             self._drop(self.keys.percept(self.name), "stale_tick", f"tick {percept.tick} again")
             return
         self.answered = now
@@ -353,7 +355,7 @@ class RobotProcess:
     # --- helpers --------------------------------------------------------------------
 
     def _after_input(self) -> None:
-        self.milestones.check(self.answered)
+        self.milestones.check(None if self.answered is None else self.answered[:2])
         if self._observe is not None:
             self._observe(self)
 

@@ -197,6 +197,19 @@ async def test_only_the_newest_of_queued_percepts_is_answered_and_never_a_stale_
     assert [(p.trial, p.tick) for p in rig.brain.percepts] == [(0, 3), (0, 4), (1, 0)]
 
 
+async def test_the_first_playing_percept_is_answered_though_paused_ones_shared_its_tick() -> None:
+    rig = Rig()
+    rig.other.publish(K.percept("attack-1"), percept(0, playing=False))
+    await rig.answered(0)
+    rig.other.publish(K.percept("attack-1"), percept(0, playing=False))  # paused: repeated
+    rig.other.publish(K.belief("attack", 2), belief("attack-2"))
+    await rig.brain_heard(1)
+    rig.other.publish(K.percept("attack-1"), percept(0, playing=True))  # the trial starts
+    rig.other.publish(K.belief("attack", 2), belief("attack-2", 1))
+    await rig.brain_heard(2)
+    assert [(p.tick, p.playing) for p in rig.brain.percepts] == [(0, False), (0, True)]
+
+
 async def test_a_failing_brain_is_logged_once_and_the_robot_still_answers(
     caplog: pytest.LogCaptureFixture,
 ) -> None:
