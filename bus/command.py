@@ -7,9 +7,30 @@ started alone: bad flags are one line on stderr and exit status 2, Ctrl-C is sta
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable, Sequence
 from typing import NoReturn
+
+SEED_LIMIT = 2**63 - 1
+
+
+def seconds(text: str) -> float:
+    """An argparse type: a positive, finite number of seconds."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0.0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
+
+
+def seed(text: str) -> int:
+    """An argparse type: a seed, a whole number that fits the wire's 64-bit integers."""
+    if not text.isdigit() or int(text) > SEED_LIMIT:
+        raise argparse.ArgumentTypeError(f"expected a whole number from 0 to 2^63-1, got {text!r}")
+    return int(text)
 
 
 class _OneLineParser(argparse.ArgumentParser):

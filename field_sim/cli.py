@@ -13,32 +13,13 @@ import logging
 import signal
 import sys
 
+from bus.command import seconds, seed
 from bus.errors import KeyExprError, TransportError
 from bus.keys import MatchKeys
 from bus.messages import ScenarioSpec
 from bus.zenoh_transport import DEFAULT_ENDPOINT, ZenohTransport, check_endpoint
 from field_sim.clock import CLOCK_MODES
 from field_sim.errors import FieldSimError
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not value > 0.0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of seconds")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must not be negative")
-    return value
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -66,17 +47,17 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="N|FILE",
         help="reset to scenario 1-4 or a TOML file and play at once (no referee needed)",
     )
-    parser.add_argument("--seed", type=_seed, default=0, help="seed of that reset (default 0)")
+    parser.add_argument("--seed", type=seed, default=0, help="seed of that reset (default 0)")
     parser.add_argument(
         "--step-timeout",
-        type=_seconds,
+        type=seconds,
         default=0.2,
         metavar="SECONDS",
         help="lockstep: longest wait for the robots' commands (default 0.2)",
     )
     parser.add_argument(
         "--connect-timeout",
-        type=_seconds,
+        type=seconds,
         default=10.0,
         metavar="SECONDS",
         help="how long to keep trying to reach the router (default 10)",

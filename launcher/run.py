@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import math
 import re
 import signal
 import socket
@@ -30,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Final, TextIO
 
+from bus.command import seconds, seed
 from launcher.procs import (
     Child,
     Interrupted,
@@ -65,27 +65,11 @@ def _port(text: str) -> int:
     return int(text)
 
 
-def _seed(text: str) -> int:
-    if not text.isdigit() or int(text) > 2**63 - 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number from 0 to 2^63-1, got {text!r}")
-    return int(text)
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not 0.0 < value < math.inf:
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
-    return value
-
-
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", required=True, metavar="N|FILE", help="1-4 or a TOML file")
     parser.add_argument("--approach", required=True, choices=APPROACHES)
     parser.add_argument("--trials", type=_positive_int, default=10, help="default 10")
-    parser.add_argument("--seed", type=_seed, default=1, help="the run's seed (default 1)")
+    parser.add_argument("--seed", type=seed, default=1, help="the run's seed (default 1)")
     parser.add_argument("--db", default="cbrsoccer.db", metavar="FILE", help="default cbrsoccer.db")
     parser.add_argument(
         "--run", metavar="NAME", help="run name (default run-<scenario>-<approach>-<seed>)"
@@ -98,21 +82,21 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--match", default="local", metavar="NAME", help="default local")
     parser.add_argument(
         "--timeout",
-        type=_seconds,
+        type=seconds,
         default=60.0,
         metavar="SECONDS",
         help="a trial's limit in simulated seconds (default 60)",
     )
     parser.add_argument(
         "--ready-timeout",
-        type=_seconds,
+        type=seconds,
         default=60.0,
         metavar="SECONDS",
         help="how long each service may take to get ready (default 60)",
     )
     parser.add_argument(
         "--grace",
-        type=_seconds,
+        type=seconds,
         default=5.0,
         metavar="SECONDS",
         help="how long a service may take to stop before SIGKILL (default 5)",

@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import math
 import signal
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Final
 
+from bus.command import seconds, seed
 from bus.zenoh_transport import DEFAULT_ENDPOINT
 
 if TYPE_CHECKING:
@@ -42,22 +42,6 @@ def _count(text: str) -> int:
     return int(text)
 
 
-def _seed(text: str) -> int:
-    if not text.isdigit() or int(text) > 2**63 - 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number from 0 to 2^63-1, got {text!r}")
-    return int(text)
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not 0.0 < value < math.inf:
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
-    return value
-
-
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--router",
@@ -71,24 +55,24 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", required=True, metavar="N|FILE", help="1-4 or a TOML file")
     parser.add_argument("--approach", required=True, choices=APPROACHES)
     parser.add_argument("--trials", type=_count, default=10, help="trials in the run (default 10)")
-    parser.add_argument("--seed", type=_seed, required=True, help="the run's seed")
+    parser.add_argument("--seed", type=seed, required=True, help="the run's seed")
     parser.add_argument(
         "--timeout",
-        type=_seconds,
+        type=seconds,
         default=60.0,
         metavar="SECONDS",
         help="a trial's limit in simulated seconds (default 60)",
     )
     parser.add_argument(
         "--ready-timeout",
-        type=_seconds,
+        type=seconds,
         default=30.0,
         metavar="SECONDS",
         help="how long to wait for the simulator and the robots (default 30)",
     )
     parser.add_argument(
         "--connect-timeout",
-        type=_seconds,
+        type=seconds,
         default=10.0,
         metavar="SECONDS",
         help="how long to keep trying to reach the router (default 10)",
