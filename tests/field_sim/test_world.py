@@ -339,7 +339,7 @@ def test_a_percept_tells_the_truth_by_default() -> None:
         ball=view.ball,
         holding_ball=False,
         opponents=(
-            RobotReport("defend-1", 1450.0, 0.0, math.pi),
+            RobotReport("defend-1", 1650.0, 0.0, math.pi),
             RobotReport("defend-2", 2450.0, 0.0, math.pi),
         ),
         playing=True,
