@@ -7,10 +7,8 @@ in one transaction before the next one begins. Besides the events, the referee o
 the attack team: the cases its coordinators send (Table 3) and each attacker's last
 belief of the trial, which counts its back-ups (Table 2).
 
-`TrialWatch` is one trial, sans-I/O: it is fed the bus messages and the current wall time
-and says which controls to publish. Controls may be lost (chaos drops messages), so a
-reset or a start that is not confirmed within `RESEND_AFTER` is sent again; both are
-idempotent in the simulator. `RefereeProcess` is the thin asyncio shell around it.
+One trial is a `referee.trial_watch.TrialWatch` (sans-I/O); `RefereeProcess` is the thin
+asyncio shell around it: readiness, the trials in order, recording.
 
 Trials have two numbers. `number` is the trial's place in the run (0, 1, ...: its seed and
 its row in the database). The *wire* trial is the id the trial has on the bus; it grows by
@@ -25,16 +23,12 @@ from __future__ import annotations
 import asyncio
 import contextlib
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Final, Literal
+from dataclasses import dataclass
 
 from bus.errors import KeyExprError
 from bus.keys import MatchKeys
 from bus.messages import (
-    Abort,
     Belief,
-    CaseAssigned,
-    ControlCommand,
     CoordinationMessage,
     ScenarioSpec,
     SimEvent,
@@ -45,208 +39,13 @@ from bus.messages import (
 from bus.transport import Transport
 from referee.errors import RefereeError
 from referee.records import Approach, TrialRecord
-from referee.rules import TRIAL_TIMEOUT, TrialJudge
+from referee.rules import TRIAL_TIMEOUT
 from referee.seeds import trial_seed
-
-REFEREE_NAME: Final = "referee"
-# Wall seconds before an unconfirmed reset, start or stop is sent again.
-RESEND_AFTER: Final = 1.0
-# How many times the last trial's stop is sent before the referee leaves anyway.
-STOP_TRIES: Final = 3
-
-Phase = Literal["resetting", "starting", "playing", "ended"]
+from referee.trial_watch import REFEREE_NAME, TrialPlan, TrialWatch
 
 
 class MatchFailure(RefereeError):
     """The match cannot go on: a service never came or went silent (exit status 1)."""
-
-
-@dataclass(frozen=True)
-class TrialPlan:
-    """One trial to play: where it goes in the run, and its id on the bus."""
-
-    scenario_key: str
-    scenario: ScenarioSpec
-    approach: Approach
-    number: int
-    seed: int
-    wire: int
-
-    def control(self, command: ControlCommand) -> TrialControl:
-        reset = command == "reset"
-        return TrialControl(
-            sender=REFEREE_NAME,
-            time=0.0,
-            command=command,
-            trial=self.wire,
-            seed=self.seed if reset else 0,
-            scenario=self.scenario if reset else None,
-            approach=self.approach,
-        )
-
-
-@dataclass
-class TrialWatch:
-    """One trial from reset to outcome. Every input says what to publish (maybe nothing)."""
-
-    plan: TrialPlan
-    timeout: float = TRIAL_TIMEOUT
-    phase: Phase = "resetting"
-    judge: TrialJudge = field(init=False)
-    clock: str = ""
-    stopped: bool = False
-    started_at: float | None = None
-    ended_at: float | None = None
-    backups: dict[str, int] = field(default_factory=dict)
-    cases: list[CaseAssigned] = field(default_factory=list)
-    aborts: int = 0
-    _sent: tuple[ControlCommand, float, int] | None = None
-    _trial_of: dict[str, int] = field(default_factory=dict)
-    _heard: set[tuple[object, ...]] = field(default_factory=set)
-
-    def __post_init__(self) -> None:
-        self.judge = TrialJudge(timeout=self.timeout)
-
-    @property
-    def outcome(self) -> str | None:
-        return self.judge.outcome
-
-    def begin(self, now: float) -> list[TrialControl]:
-        return self._send("reset", now)
-
-    def due(self, now: float) -> list[TrialControl]:
-        """The control to send again if its confirmation is overdue."""
-        if self._sent is None:
-            return []
-        command, at, tries = self._sent
-        if now - at < RESEND_AFTER:
-            return []
-        if command == "stop" and tries >= STOP_TRIES:
-            self._sent = None  # the next trial's reset stops the world anyway
-            return []
-        return self._send(command, now, tries + 1)
-
-    def next_due(self) -> float | None:
-        """When `due` may have something to send, in wall time; None: nothing to confirm."""
-        if self._sent is None:
-            return None
-        return self._sent[1] + RESEND_AFTER
-
-    # --- the simulator ----------------------------------------------------------------
-
-    def on_event(self, event: SimEvent, now: float) -> list[TrialControl]:
-        if event.trial != self.plan.wire:
-            return []
-        if event.kind == "reset":
-            return self._reset_seen(now)
-        if event.kind == "start":
-            self._start_seen(now)
-        elif event.kind == "stop" and self.phase == "ended":
-            self._stop_seen()
-        if self.phase != "playing":
-            return []
-        if self.judge.observe(event) is not None:
-            return self._end(now)
-        return []
-
-    def on_status(self, status: SimStatus, now: float) -> list[TrialControl]:
-        if status.trial != self.plan.wire:
-            return []
-        self.clock = status.clock
-        if self.phase == "resetting" and not status.playing:
-            # The reset happened even if its event was lost on the way.
-            return self._reset_seen(now)
-        if status.playing:
-            self._start_seen(now)
-        elif self.phase == "ended":
-            self._stop_seen()
-        if self.phase == "playing" and self.judge.tick(status.time) is not None:
-            return self._end(now)
-        return []
-
-    # --- what the referee overhears of the attack team ---------------------------------
-
-    def on_belief(self, belief: Belief) -> None:
-        self._trial_of[belief.robot] = belief.trial
-        if belief.trial == self.plan.wire and self.phase != "ended":
-            self.backups[belief.robot] = belief.backups
-
-    def on_coordination(self, message: CoordinationMessage) -> None:
-        """Count cases and aborts of this trial, each once however often it is heard."""
-        # Coordination messages carry no trial: a robot's are this trial's once its beliefs
-        # are (it publishes its belief after its messages, in order, on the same session).
-        if self.phase == "ended" or self._trial_of.get(message.sender) != self.plan.wire:
-            return
-        if isinstance(message, CaseAssigned):
-            heard = ("case", message.sender, message.fence, message.case_id)
-            if heard not in self._heard:
-                self._heard.add(heard)
-                self.cases.append(message)
-        elif isinstance(message, Abort):
-            heard = ("abort", message.robot, message.fence, message.reason)
-            if heard not in self._heard:
-                self._heard.add(heard)
-                self.aborts += 1
-
-    # --- the result -------------------------------------------------------------------
-
-    def record(self) -> TrialRecord:
-        judge, plan = self.judge, self.plan
-        if judge.outcome is None:
-            raise RefereeError(f"trial {plan.number} has not ended")
-        multiple = sum(1 for case in self.cases if len(case.roles) > 1)
-        wall = 0.0
-        if self.started_at is not None and self.ended_at is not None:
-            wall = max(0.0, self.ended_at - self.started_at)
-        return TrialRecord(
-            scenario=plan.scenario_key,
-            approach=plan.approach,
-            number=plan.number,
-            seed=plan.seed,
-            outcome=judge.outcome,
-            duration=judge.ended_at if judge.ended_at is not None else 0.0,
-            defender_possession=judge.defender_possession,
-            backups=dict(sorted(self.backups.items())),
-            single_cases=len(self.cases) - multiple,
-            multiple_cases=multiple,
-            aborts=self.aborts,
-            detail={
-                "cases": [case.case_id for case in self.cases],
-                "wire_trial": plan.wire,
-                "clock": self.clock,
-                "wall_seconds": round(wall, 3),
-            },
-        )
-
-    # --- inside -----------------------------------------------------------------------
-
-    def _reset_seen(self, now: float) -> list[TrialControl]:
-        if self.phase != "resetting":
-            return []  # a second reset event: the answer to a reset sent twice
-        self.phase = "starting"
-        return self._send("start", now)
-
-    def _start_seen(self, now: float) -> None:
-        if self.phase == "starting":
-            self.phase = "playing"
-            self.started_at = now
-            self._sent = None
-
-    def _stop_seen(self) -> None:
-        self.stopped = True
-        self._sent = None
-
-    def _end(self, now: float) -> list[TrialControl]:
-        self.phase = "ended"
-        self.ended_at = now
-        return self._send("stop", now)
-
-    def _send(self, command: ControlCommand, now: float, tries: int = 1) -> list[TrialControl]:
-        self._sent = (command, now, tries)
-        return [self.plan.control(command)]
-
-
-# --- readiness ----------------------------------------------------------------------------
 
 
 class Attendance:

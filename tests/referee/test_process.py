@@ -34,19 +34,11 @@ from field_sim.process import SimSettings, SimulatorProcess
 from field_sim.scenarios import load_scenario
 from field_sim.world import FieldSimulator
 from launcher.cli import main as cbrsoccer
-from referee.process import (
-    RESEND_AFTER,
-    STOP_TRIES,
-    Attendance,
-    MatchFailure,
-    RefereeProcess,
-    RefereeSettings,
-    TrialPlan,
-    TrialWatch,
-)
+from referee.process import Attendance, MatchFailure, RefereeProcess, RefereeSettings
 from referee.records import TrialRecord
 from referee.seeds import trial_seed
 from referee.store import Store
+from referee.trial_watch import RESEND_AFTER, STOP_TRIES, TrialPlan, TrialWatch
 from tests.support.processes import PYTHON, REPO, Service, Services
 
 K = MatchKeys("t")
