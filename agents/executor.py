@@ -32,7 +32,7 @@ from field_sim.geometry import (
 ACTION_TIMEOUT: Mapping[str, float] = {
     "get_ball": 10.0,
     "kick": 4.0,
-    "pass_ball": 4.0,
+    "pass_ball": 8.0,
     "receive_ball": 12.0,
     "go_to": 10.0,
     "turn": 4.0,
@@ -43,7 +43,7 @@ ACTION_TIMEOUT: Mapping[str, float] = {
 # (dependent positioning starts it before it arrives), unless an opponent comes this close
 # to the ball or the wait passes RECEIVER_PATIENCE: then it passes to where the receiver is.
 RECEIVER_NEAR = 250.0
-RECEIVER_PATIENCE = 3.5
+RECEIVER_PATIENCE = 6.0
 PRESSURE_RADIUS = 700.0
 # Once the pass is on its way, the receiver goes for the ball when it is this slow or near.
 RECEIVE_SPEED = 250.0
