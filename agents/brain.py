@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from bus.messages import Belief, Message, MotorCommand, Percept, Team
+from bus.messages import BallPercept, Belief, Message, MotorCommand, Percept, Team
 
 
 @dataclass
@@ -36,3 +36,33 @@ class Brain(Protocol):
 
     def belief(self) -> Belief | None:
         """What to publish as this robot's belief for the current tick."""
+
+
+def belief_of(
+    percept: Percept | None,
+    state: str,
+    *,
+    epoch: int = 0,
+    selector: str = "",
+    case_id: str | None = None,
+    backups: int = 0,
+) -> Belief | None:
+    """The Belief a brain publishes for its last percept (None before the first)."""
+    if percept is None:
+        return None
+    b = percept.ball
+    return Belief(
+        sender=percept.robot,
+        time=percept.time,
+        tick=percept.tick,
+        trial=percept.trial,
+        robot=percept.robot,
+        pose=percept.pose,
+        ball=BallPercept(b.x, b.y, b.vx, b.vy, b.seen, b.age),
+        has_ball=percept.holding_ball,
+        state=state,
+        epoch=epoch,
+        selector=selector,
+        case_id=case_id,
+        backups=backups,
+    )

@@ -19,10 +19,9 @@ from dataclasses import dataclass, field
 from typing import Literal, TypeVar
 
 from agents import skills
-from agents.brain import Tick
+from agents.brain import Tick, belief_of
 from agents.election import NO_EPOCH, Election, Fence, closest_to_ball, selector_of
 from agents.executor import Play, SequenceExecutor
-from agents.players import _belief
 from agents.reactive import Mate, ReactivePlayer
 from agents.skills import Point, View
 from agents.team import TeamView
@@ -147,7 +146,7 @@ class CBRAttacker:
 
     def belief(self) -> Belief | None:
         reuse = self.reuse
-        return _belief(
+        return belief_of(
             self._percept,
             self.state,
             epoch=self.election.fence[0],

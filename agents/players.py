@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from agents.brain import Tick
+from agents.brain import Tick, belief_of
 from agents.opponents import RegionKeeper, defender, goalie
 from agents.reactive import Mate, ReactivePlayer
 from agents.skills import View
 from agents.team import TeamView
-from bus.messages import BallPercept, Belief, Message, Percept, Team
+from bus.messages import Belief, Message, Percept, Team
 from field_sim.geometry import Goal
 
 
@@ -48,7 +48,7 @@ class ReactiveAttacker:
         return []
 
     def belief(self) -> Belief | None:
-        return _belief(self._percept, "REACTIVE", backups=self.player.backups)
+        return belief_of(self._percept, "REACTIVE", backups=self.player.backups)
 
 
 class Keeper:
@@ -75,33 +75,4 @@ class Keeper:
         return []
 
     def belief(self) -> Belief | None:
-        return _belief(self._percept, self.role.upper())
-
-
-def _belief(
-    percept: Percept | None,
-    state: str,
-    *,
-    epoch: int = 0,
-    selector: str = "",
-    case_id: str | None = None,
-    backups: int = 0,
-) -> Belief | None:
-    if percept is None:
-        return None
-    b = percept.ball
-    return Belief(
-        sender=percept.robot,
-        time=percept.time,
-        tick=percept.tick,
-        trial=percept.trial,
-        robot=percept.robot,
-        pose=percept.pose,
-        ball=BallPercept(b.x, b.y, b.vx, b.vy, b.seen, b.age),
-        has_ball=percept.holding_ball,
-        state=state,
-        epoch=epoch,
-        selector=selector,
-        case_id=case_id,
-        backups=backups,
-    )
+        return belief_of(self._percept, self.role.upper())

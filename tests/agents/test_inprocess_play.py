@@ -99,3 +99,16 @@ def test_a_delayed_bus_still_coordinates() -> None:
         if any(isinstance(m, EpochEnded) for m in trial.coordination):
             break
     assert any(isinstance(m, EpochEnded) for m in trial.coordination)
+
+
+@pytest.mark.parametrize("approach", ["cbr", "reactive"])
+def test_teammates_hear_each_others_beliefs(approach: str) -> None:
+    brains = make_brains(approach)
+    trial = InProcessTrial(load_scenario("3"), brains, seed=4)
+    for _ in range(5):
+        trial.step()
+    now = trial.sim.time
+    for name, mate in (("attack-1", "attack-2"), ("attack-2", "attack-1")):
+        heard = [b.robot for b in brains[name].mates.teammates(now)]  # type: ignore[attr-defined]
+        assert heard == [mate]
+    assert all(t.stats.dropped_total() == 0 for t in trial.transports.values())
