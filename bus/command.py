@@ -26,6 +26,17 @@ def seconds(text: str) -> float:
     return value
 
 
+def add_connect_timeout(parser: argparse.ArgumentParser, default: float = 10.0) -> None:
+    """The `--connect-timeout` every service that dials the router takes."""
+    parser.add_argument(
+        "--connect-timeout",
+        type=seconds,
+        default=default,
+        metavar="SECONDS",
+        help=f"how long to keep trying to reach the router (default {default:g})",
+    )
+
+
 def seed(text: str) -> int:
     """An argparse type: a seed, a whole number that fits the wire's 64-bit integers."""
     if not text.isdigit() or int(text) > SEED_LIMIT:

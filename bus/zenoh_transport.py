@@ -131,29 +131,22 @@ class SampleInbox:
             deliver(key, value)
 
 
-class _Subscription:
-    def __init__(self, key_expr: str, undeclare: Callable[[], None]) -> None:
-        self.key_expr = key_expr
-        self.closed = False
-        self._undeclare = undeclare
+class _Declared:
+    """A declared subscriber or liveliness token; close() undeclares it, once."""
 
-    def close(self) -> None:
-        if not self.closed:
-            self.closed = True
-            # A ZError here means the session is already gone, and the subscriber with it.
-            with contextlib.suppress(zenoh.ZError):
-                self._undeclare()
-
-
-class _Token:
     def __init__(self, key: str, undeclare: Callable[[], object]) -> None:
         self.key = key
         self.closed = False
         self._undeclare = undeclare
 
+    @property
+    def key_expr(self) -> str:
+        return self.key
+
     def close(self) -> None:
         if not self.closed:
             self.closed = True
+            # A ZError here means the session is already gone, and the declaration with it.
             with contextlib.suppress(zenoh.ZError):
                 self._undeclare()
 
@@ -177,7 +170,7 @@ class ZenohTransport:
         self._express = express
         self._congestion = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
         self._publishers: dict[str, zenoh.Publisher] = {}
-        self._owned: list[_Subscription | _Token] = []
+        self._owned: list[_Declared] = []
         self._closed = False
 
     @classmethod
@@ -233,9 +226,7 @@ class ZenohTransport:
             return
         self.stats.published[key] += 1
 
-    def subscribe(
-        self, key_expr: str, handler: MessageHandler[M], expect: type[M]
-    ) -> _Subscription:
+    def subscribe(self, key_expr: str, handler: MessageHandler[M], expect: type[M]) -> _Declared:
         self._check_open()
         keys.check_key_expr(key_expr)
         dispatch = self._dispatch
@@ -255,20 +246,20 @@ class ZenohTransport:
         declared = self.session.declare_subscriber(
             key_expr, zenoh.handlers.Callback(on_sample, indirect=False)
         )
-        subscription = _Subscription(key_expr, declared.undeclare)
+        subscription = _Declared(key_expr, declared.undeclare)
         self._owned.append(subscription)
         return subscription
 
-    def declare_liveliness(self, key: str) -> _Token:
+    def declare_liveliness(self, key: str) -> _Declared:
         self._check_open()
         keys.check_key_expr(key, concrete=True)
-        token = _Token(key, self.session.liveliness().declare_token(key).undeclare)
+        token = _Declared(key, self.session.liveliness().declare_token(key).undeclare)
         self._owned.append(token)
         return token
 
     def subscribe_liveliness(
         self, key_expr: str, on_change: LivelinessHandler, *, history: bool = True
-    ) -> _Subscription:
+    ) -> _Declared:
         self._check_open()
         keys.check_key_expr(key_expr)
         dispatch = self._dispatch
@@ -286,7 +277,7 @@ class ZenohTransport:
         declared = self.session.liveliness().declare_subscriber(
             key_expr, zenoh.handlers.Callback(on_sample, indirect=False), history=history
         )
-        subscription = _Subscription(key_expr, declared.undeclare)
+        subscription = _Declared(key_expr, declared.undeclare)
         self._owned.append(subscription)
         return subscription
 

@@ -13,7 +13,7 @@ import logging
 import signal
 import sys
 
-from bus.command import seconds, seed
+from bus.command import add_connect_timeout, seconds, seed
 from bus.errors import KeyExprError, TransportError
 from bus.keys import MatchKeys
 from bus.messages import ScenarioSpec
@@ -55,13 +55,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="SECONDS",
         help="lockstep: longest wait for the robots' commands (default 0.2)",
     )
-    parser.add_argument(
-        "--connect-timeout",
-        type=seconds,
-        default=10.0,
-        metavar="SECONDS",
-        help="how long to keep trying to reach the router (default 10)",
-    )
+    add_connect_timeout(parser)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Final
 
-from bus.command import seconds, seed
+from bus.command import add_connect_timeout, seconds, seed
 from bus.zenoh_transport import DEFAULT_ENDPOINT
 
 if TYPE_CHECKING:
@@ -70,13 +70,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="SECONDS",
         help="how long to wait for the simulator and the robots (default 30)",
     )
-    parser.add_argument(
-        "--connect-timeout",
-        type=seconds,
-        default=10.0,
-        metavar="SECONDS",
-        help="how long to keep trying to reach the router (default 10)",
-    )
+    add_connect_timeout(parser)
 
 
 def run(args: argparse.Namespace) -> int:
