@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from bus.messages import BallPercept, Belief, Message, MotorCommand, Percept, Team
+from bus.messages import Belief, Message, MotorCommand, Percept, Team
 
 
 @dataclass
@@ -50,7 +50,6 @@ def belief_of(
     """The Belief a brain publishes for its last percept (None before the first)."""
     if percept is None:
         return None
-    b = percept.ball
     return Belief(
         sender=percept.robot,
         time=percept.time,
@@ -58,7 +57,7 @@ def belief_of(
         trial=percept.trial,
         robot=percept.robot,
         pose=percept.pose,
-        ball=BallPercept(b.x, b.y, b.vx, b.vy, b.seen, b.age),
+        ball=percept.ball,
         has_ball=percept.holding_ball,
         state=state,
         epoch=epoch,

@@ -38,6 +38,7 @@ from launcher.procs import (
     ServiceFailed,
     ServiceSpec,
 )
+from referee.referee_cli import add_trial_timeout
 
 CLOCKS: Final = ("lockstep", "realtime")
 APPROACHES: Final = ("cbr", "reactive")
@@ -80,13 +81,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--router-port", type=_port, metavar="P", help="the router's port (default: a free one)"
     )
     parser.add_argument("--match", default="local", metavar="NAME", help="default local")
-    parser.add_argument(
-        "--timeout",
-        type=seconds,
-        default=60.0,
-        metavar="SECONDS",
-        help="a trial's limit in simulated seconds (default 60)",
-    )
+    add_trial_timeout(parser)
     parser.add_argument(
         "--ready-timeout",
         type=seconds,

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Final
 
 from bus.command import add_connect_timeout, seconds, seed
 from bus.zenoh_transport import DEFAULT_ENDPOINT
+from referee.rules import TRIAL_TIMEOUT
 
 if TYPE_CHECKING:
     from bus.keys import MatchKeys
@@ -42,6 +43,17 @@ def _count(text: str) -> int:
     return int(text)
 
 
+def add_trial_timeout(parser: argparse.ArgumentParser) -> None:
+    """`--timeout`: a trial's limit in simulated seconds (also `cbrsoccer run`'s)."""
+    parser.add_argument(
+        "--timeout",
+        type=seconds,
+        default=TRIAL_TIMEOUT,
+        metavar="SECONDS",
+        help=f"a trial's limit in simulated seconds (default {TRIAL_TIMEOUT:g})",
+    )
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--router",
@@ -56,13 +68,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--approach", required=True, choices=APPROACHES)
     parser.add_argument("--trials", type=_count, default=10, help="trials in the run (default 10)")
     parser.add_argument("--seed", type=seed, required=True, help="the run's seed")
-    parser.add_argument(
-        "--timeout",
-        type=seconds,
-        default=60.0,
-        metavar="SECONDS",
-        help="a trial's limit in simulated seconds (default 60)",
-    )
+    add_trial_timeout(parser)
     parser.add_argument(
         "--ready-timeout",
         type=seconds,
