@@ -272,12 +272,25 @@ class CBRAttacker:
         )
         if not stale:
             return
+        if view.time - protocol.state_since < ELECTION_ROUND and self._still_claimed(beliefs):
+            # A teammate's last word is that it coordinates the epoch we ended: it has not
+            # heard the end yet (its belief will say when it has). A new coordinator now
+            # would act beside it; after a round it is taken to be cut off.
+            return
         positions = {self.name: view.position}
         for belief in beliefs:
             positions[belief.robot] = (belief.pose[0], belief.pose[1])
         coordinator = closest_to_ball(positions, view.ball)
         election.adopt(election.next_fence(self.name), coordinator, view.time)
         protocol.send(CoordinatorElected, coordinator=coordinator)
+
+    def _still_claimed(self, beliefs: list[Belief]) -> bool:
+        """Whether a teammate still acts as coordinator of our epoch or an older one."""
+        fence = self.election.fence
+        return any(
+            b.coordinator == b.robot and b.state != "INITIAL" and not b.ended and b.fence <= fence
+            for b in beliefs
+        )
 
     def _holds_case(self, robot: str, beliefs: list[Belief]) -> bool:
         """Whether `robot`'s belief shows a case of our epoch (its re-send is on its way)."""

@@ -349,12 +349,16 @@ class ChaosTrial:
         if isinstance(fault, LinkFault) and fault.effect == "reset":
             if active and fault.index not in self._done:
                 self._done.add(fault.index)
-                for name in self._targets(fault):
-                    link = self.links.get(name)
-                    if link is not None:
-                        link.drop_tokens()
-                        self._at(now + geometry.CONTROL_PERIOD, link.restore_tokens)
-                self._fault_entry(fault, "reset", None)
+                names = self._targets(fault)
+                links = [self.links[name] for name in names if name in self.links]
+                for link in links:
+                    link.drop_tokens()
+                # The session is gone from the router until it is back: for that long the
+                # team cannot hear the robot (a partition), as when a real link resets.
+                self._fault_entry(fault, "reset", "begin", names)
+                self._at(
+                    now + geometry.CONTROL_PERIOD, functools.partial(self._reconnect, fault, links)
+                )
             return
         if active and fault.index not in self._open and fault.index not in self._done:
             self._done.add(fault.index)
@@ -423,6 +427,11 @@ class ChaosTrial:
                 "outcome": None if outcome is None else str(outcome),
             },
         )
+
+    def _reconnect(self, fault: LinkFault, links: list[SimulatedLink]) -> None:
+        for link in links:
+            link.restore_tokens()
+        self._fault_entry(fault, "reset", "end")
 
     def _fault_entry(
         self,

@@ -370,3 +370,60 @@ def test_a_coordinator_late_in_its_epoch_leaves_the_case_to_the_next_election() 
     team.step(poses, (0.0, 0.0))  # the selector elects again; the new coordinator retrieves
     (case,) = team.sent(CaseAssigned)
     assert case.fence == team.sent(CoordinatorElected)[-1].fence == (2, "attack-1")
+
+
+def _coordinating(brain: CBRAttacker) -> bool:
+    return brain.election.coordinator == brain.name and brain.state != "INITIAL"
+
+
+def _aborted_unheard(team: Team) -> Callable[[bool], None]:
+    """attack-2 coordinates a case of its own (attack-1 waits in WAIT_END); attack-1 aborts
+    and nothing of attack-1's reaches attack-2 until the returned switch turns it back on."""
+    losing = [True]
+
+    def lose(name: str, message: Message) -> bool:
+        return losing[0] and name == "attack-2" and message.sender == "attack-1"
+
+    poses = {"attack-1": (-2000.0, -1500.0, 0.0), "attack-2": GETTER_SPOT}
+    team.begin(poses, (0.0, 0.0))
+    assert states(team) == {"attack-1": "WAIT_END", "attack-2": "EXECUTE"}
+    team.lose = lose
+    team.brains["attack-1"].protocol.abort("the test's reason")
+
+    def switch(on: bool) -> None:
+        losing[0] = on
+
+    return switch
+
+
+def test_the_selector_elects_only_once_the_old_coordinator_has_heard_of_the_end() -> None:
+    """attack-1 ends the epoch that attack-2 coordinates, and the Abort is lost: a new
+    coordinator elected at once would act beside attack-2, which still plays its case.
+    attack-1 waits for attack-2's belief to say the epoch is over (implied by attack-1's
+    own belief, once one gets through), then elects at the next tick."""
+    team = Team.of()
+    switch = _aborted_unheard(team)
+    poses = {"attack-1": (-2000.0, -1500.0, 0.0), "attack-2": GETTER_SPOT}
+    a, b = team.brains["attack-1"], team.brains["attack-2"]
+    for _ in range(3):
+        team.step(poses, (0.0, 0.0))
+        assert not (_coordinating(a) and _coordinating(b))
+    assert [m.fence for m in team.sent(CoordinatorElected)] == [(1, "attack-1")]
+    assert (a.state, b.state) == ("INITIAL", "EXECUTE")
+    switch(False)
+    team.step(poses, (0.0, 0.0))  # attack-1's belief gets through: attack-2 ends the epoch
+    assert (b.state, b.election.ended) == ("INITIAL", True)
+    team.step(poses, (0.0, 0.0))
+    assert [m.fence for m in team.sent(CoordinatorElected)] == [(1, "attack-1"), (2, "attack-1")]
+
+
+def test_the_selector_waits_for_an_unhearing_coordinator_one_election_round_only() -> None:
+    team = Team.of()
+    _aborted_unheard(team)
+    poses = {"attack-1": (-2000.0, -1500.0, 0.0), "attack-2": GETTER_SPOT}
+    ticks = 0
+    while len(team.sent(CoordinatorElected)) == 1:
+        team.step(poses, (0.0, 0.0))
+        ticks += 1
+    # The abort came at the last tick's time: the election, a round later.
+    assert (ticks, team.sent(CoordinatorElected)[-1].fence) == (ROUND_TICKS, (2, "attack-1"))

@@ -70,6 +70,20 @@ def test_each_fault_kind_happens_and_is_in_the_timeline(plan: str, kinds: set[st
     assert kinds <= set(applied), applied
 
 
+def test_a_link_reset_is_a_window_from_the_dropped_session_to_its_return() -> None:
+    """The router has no session for the robot until it is back (its tokens are gone):
+    for the checkers that is a partition, recorded as one with its begin and end."""
+    entries = play("link-flaps").timeline.entries
+    windows = [
+        (e.data["phase"], e.tick)
+        for e in entries
+        if e.kind == "fault" and e.data["fault"] == "reset" and e.process == "launcher"
+    ]
+    assert windows and [phase for phase, _ in windows] == ["begin", "end"] * (len(windows) // 2)
+    pairs = zip(windows[::2], windows[1::2], strict=True)
+    assert {end - begin for (_, begin), (_, end) in pairs} == {1}
+
+
 def test_the_baseline_applies_nothing_and_every_checker_judges_it() -> None:
     result = play("baseline").result  # type: ignore[attr-defined]
     assert faults_of(result.timeline) == Counter()
