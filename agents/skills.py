@@ -86,6 +86,11 @@ class View:
         return math.dist(self.position, point)
 
     def command(self, action: MotorAction, **fields: object) -> MotorCommand:
+        """`action` in this robot's name at this tick. A go-to says which pose it was chosen
+        from (the view's, which is what the robot believes), so that the world walks the
+        robot from where it truly is by the offset it meant."""
+        if action == "goto":
+            fields.setdefault("believed", self.pose)
         return MotorCommand(
             sender=self.robot,
             time=self.time,
@@ -149,7 +154,8 @@ def clamp_to_field(point: Point, margin: float = 100.0) -> Point:
 
 
 def go_to(view: View, target: Point, heading: float | None = None) -> MotorCommand:
-    """Walk to `target`, ending with `heading` (default: facing the ball)."""
+    """Walk to `target`, ending with `heading` (default: facing the ball), as seen from the
+    pose the robot believes it has (`View.command`)."""
     if heading is None:
         heading = heading_to(target, view.ball) if math.dist(target, view.ball) > 1 else 0.0
     return view.command("goto", target=(target[0], target[1], heading))

@@ -70,7 +70,12 @@ class MotorCommand(Message):
     """What one robot asks its body to do during control tick `tick`.
 
     walk: body-frame rates (vx forward, vy left, omega counter-clockwise), clipped to the
-    robot's limits. goto: walk towards the global pose `target` (x, y, theta).
+    robot's limits. goto: walk towards the global pose `target` (x, y, theta); `believed` is
+    the pose (x, y, theta) the robot believed it had when it chose `target`. A body only
+    knows where the target lies from where it thinks it stands, so the world walks the
+    robot to the target's offset from `believed`, taken from its true pose: a localisation
+    error becomes a motion error, as on a real robot. Without `believed` (a scripted robot,
+    an older sender) the robot walks to `target` itself.
     kick: `kick` names a geometry.KICKS entry; a pass gives `kick_distance`.
     """
 
@@ -81,6 +86,7 @@ class MotorCommand(Message):
     vy: float = 0.0
     omega: float = 0.0
     target: tuple[float, float, float] | None = None
+    believed: tuple[Millimetres, Millimetres, Radians] | None = None
     kick: str | None = None
     kick_distance: float | None = None
 

@@ -4,6 +4,9 @@ Rates are in the robot's body frame: vx forward, vy to the left, omega counter-c
 The translational limit is an ellipse (300 mm/s forward, 200 sideways) so that walking
 diagonally is not faster than walking straight; holding the ball shrinks it to a 200 mm/s
 circle. A world profile may set other limits (`field_sim.profile.Speeds`).
+
+A go-to target is chosen from where the robot believes it is; `target_from_belief` moves it
+to where the same walk leads from where the robot truly is.
 """
 
 from __future__ import annotations
@@ -87,6 +90,32 @@ def goto_rates(
     )
 
 
+def target_from_belief(
+    target: tuple[float, float, float],
+    believed: tuple[float, float, float],
+    pose: tuple[float, float, float],
+) -> tuple[float, float, float]:
+    """Where a robot at the true `pose` walks when it believed it stood at `believed` and
+    chose the global `target`: the target's offset in the believed body frame
+    (believed⁻¹ ∘ target) laid out from the true pose (pose ∘ offset). A robot that knows
+    where it is goes to `target` itself."""
+    if believed == pose:
+        return target  # exactly, not within rounding: a noiseless world stays bit for bit
+    bx, by, btheta = believed
+    tx, ty, ttheta = target
+    ex, ey = tx - bx, ty - by
+    cos_b, sin_b = math.cos(btheta), math.sin(btheta)
+    forward = cos_b * ex + sin_b * ey
+    left = -sin_b * ex + cos_b * ey
+    x, y, theta = pose
+    cos_t, sin_t = math.cos(theta), math.sin(theta)
+    return (
+        x + cos_t * forward - sin_t * left,
+        y + sin_t * forward + cos_t * left,
+        geometry.wrap_angle(theta + ttheta - btheta),
+    )
+
+
 def command_problem(command: MotorCommand) -> str | None:
     """Why the world cannot execute `command`, in a few words; None when it can."""
     if command.action not in MOTOR_ACTIONS:
@@ -98,12 +127,11 @@ def command_problem(command: MotorCommand) -> str | None:
             return f"{field} must be a finite number, got {value!r}"
     if command.action == "goto":
         target = command.target
-        if (
-            not isinstance(target, tuple | list)
-            or len(target) != 3
-            or not all(_is_finite_number(v) for v in target)
-        ):
+        if not _is_pose(target):
             return f"goto needs a target (x, y, theta) of finite numbers, got {target!r}"
+    believed = command.believed
+    if believed is not None and not _is_pose(believed):
+        return f"believed must be a pose (x, y, theta) of finite numbers, got {believed!r}"
     if command.action == "kick":
         if command.kick not in geometry.KICKS:
             kinds = ", ".join(geometry.KICK_TYPES)
@@ -112,6 +140,14 @@ def command_problem(command: MotorCommand) -> str | None:
         if distance is not None and not _is_finite_number(distance):
             return f"kick_distance must be a finite number, got {distance!r}"
     return None
+
+
+def _is_pose(value: object) -> bool:
+    return (
+        isinstance(value, tuple | list)
+        and len(value) == 3
+        and all(_is_finite_number(v) for v in value)
+    )
 
 
 def _is_finite_number(value: object) -> bool:

@@ -8,8 +8,10 @@ held ball rides at its holder's chest (as part of the holder's body, see bodies.
 Events come back in the order they happened.
 
 A robot with no command in a tick keeps doing what it did (walking at the same rates or
-going to the same target). Grab, release and kick are performed standing: after one of
-them the robot stands until it is told to move.
+going to the same target). A go-to that says where its robot believed it stood is laid
+out from the robot's true pose once, as the world takes it (`motion.target_from_belief`).
+Grab, release and kick are performed standing: after one of them the robot stands until
+it is told to move.
 """
 
 from __future__ import annotations
@@ -43,7 +45,14 @@ from field_sim.bodies import (
 from field_sim.errors import CommandError, FieldSimError
 from field_sim.events import ball_crossing
 from field_sim.kick_model import KickModel
-from field_sim.motion import STANDING, BodyRates, clip_rates, command_problem, goto_rates
+from field_sim.motion import (
+    STANDING,
+    BodyRates,
+    clip_rates,
+    command_problem,
+    goto_rates,
+    target_from_belief,
+)
 from field_sim.percepts import SIMULATOR_NAME, NoiseModel, true_percept
 from field_sim.profile import WorldProfile, default_profile
 from field_sim.robots import SimRobot
@@ -292,8 +301,13 @@ class FieldSimulator:
             robot.target = None
         elif action == "goto" and command.target is not None:
             tx, ty, ttheta = command.target
+            target = (float(tx), float(ty), float(ttheta))
+            if command.believed is not None:
+                bx, by, btheta = command.believed
+                believed = (float(bx), float(by), float(btheta))
+                target = target_from_belief(target, believed, robot.pose())
             robot.walk = STANDING
-            robot.target = (float(tx), float(ty), float(ttheta))
+            robot.target = target
         elif action == "stop":
             robot.stand()
         elif action == "grab":

@@ -107,9 +107,26 @@ def test_the_wire_format_is_a_versioned_map() -> None:
         "vy": 0.0,
         "omega": 0.0,
         "target": [1, 2, 3],
+        "believed": None,
         "kick": None,
         "kick_distance": None,
     }
+
+
+def test_a_goto_carries_the_pose_it_was_chosen_from() -> None:
+    command = MotorCommand(
+        "attack-1", 1.5, 15, "goto", target=(900.0, -20.5, 1.25), believed=(-100.0, 2.5, -3.0)
+    )
+    assert msgpack.unpackb(codec.encode(command))["believed"] == [-100.0, 2.5, -3.0]
+    assert codec.decode(codec.encode(command)) == command
+
+
+def test_a_goto_from_an_older_sender_has_no_believed_pose() -> None:
+    body = {"v": 1, "type": "cmd", "sender": "a", "time": 0.0, "tick": 1, "action": "goto",
+            "target": [1.0, 2.0, 3.0]}  # fmt: skip
+    assert codec.decode(msgpack.packb(body)) == MotorCommand(
+        "a", 0.0, 1, "goto", target=(1.0, 2.0, 3.0), believed=None
+    )
 
 
 def test_nested_dataclasses_travel_as_maps() -> None:
@@ -214,6 +231,19 @@ GARBAGE: list[tuple[str, bytes, str, str]] = [
      "MotorCommand.target: expected 3 items, got 2"),
     ("tuple-item", _cmd(target=[1.0, "y", 2.0]), "wrong_type",
      "MotorCommand.target[1]: expected float, got str"),
+    ("believed-not-a-pose", _cmd(action="goto", target=[0.0, 0.0, 0.0], believed="here"),
+     "wrong_type",
+     "MotorCommand.believed: expected tuple[float, float, float] | None, got str"),
+    ("believed-short", _cmd(believed=[1.0, 2.0]), "bad_value",
+     "MotorCommand.believed: expected 3 items, got 2"),
+    ("believed-item", _cmd(believed=[1.0, 2.0, "north"]), "wrong_type",
+     "MotorCommand.believed[2]: expected float, got str"),
+    ("believed-far-off", _cmd(believed=[1e6, 0.0, 0.0]), "bad_value",
+     "MotorCommand.believed[0]: 1000000.0 is outside [-100000.0, 100000.0]"),
+    ("believed-nan", _cmd(believed=[0.0, math.nan, 0.0]), "bad_value",
+     "MotorCommand.believed[1]: nan is not a finite number"),
+    ("believed-heading", _cmd(believed=[0.0, 0.0, 1e4]), "bad_value",
+     "MotorCommand.believed[2]: 10000.0 is outside [-1000.0, 1000.0]"),
     ("nested-field", msgpack.packb(_percept_body(ball={"x": "1"})), "wrong_type",
      "Percept.ball.x: expected float, got str"),
     ("nested-missing", msgpack.packb(_percept_body(ball={"x": 1.0})), "missing_field",

@@ -114,7 +114,7 @@ def test_walking_is_clipped_to_the_robot_limits(
 ) -> None:
     sim = FieldSimulator()
     sim.reset(lone_robot(ball=(2000.0, 1500.0)), 1)
-    sim.step({ROBOT: command("walk", **walk)})
+    sim.step({ROBOT: command("walk", ROBOT, **walk)})
     for _ in range(9):
         sim.step({})  # no command: it keeps walking
     body = sim.snapshot().robots[0]
@@ -167,6 +167,33 @@ def test_goto_reaches_its_target_pose() -> None:
         sim.step({})
     x, y, theta = sim.percept(ROBOT).pose
     assert (x, y, theta) == pytest.approx((0.0, 800.0, -math.pi / 2), abs=1.0)
+
+
+@pytest.mark.parametrize(
+    ("believed", "arrival"),
+    [
+        (None, (0.0, 800.0, -math.pi / 2)),
+        ((-1000.0, 0.0, 0.0), (0.0, 800.0, -math.pi / 2)),
+        # It believes it stands 100 mm further up the field: it arrives 100 mm short.
+        ((-900.0, 0.0, 0.0), (-100.0, 800.0, -math.pi / 2)),
+        # It believes it faces left (it faces up the field): the target it meant, 800 mm
+        # ahead and 1000 mm to its right, is 800 mm up the field and 1000 mm towards -y.
+        ((-1000.0, 0.0, math.pi / 2), (-200.0, -1000.0, -math.pi)),
+    ],
+    ids=["no-belief", "true-belief", "100mm-off", "facing-off"],
+)
+def test_goto_walks_the_offset_it_meant_from_where_it_truly_is(
+    believed: tuple[float, float, float] | None, arrival: tuple[float, float, float]
+) -> None:
+    sim = FieldSimulator()
+    sim.reset(lone_robot(ball=(2000.0, 1500.0)), 1)
+    sim.step({ROBOT: command("goto", target=(0.0, 800.0, -math.pi / 2), believed=believed)})
+    for _ in range(149):
+        sim.step({})
+    x, y, theta = sim.percept(ROBOT).pose
+    assert (x, y, geometry.wrap_angle(theta - arrival[2])) == pytest.approx(
+        (arrival[0], arrival[1], 0.0), abs=1.0
+    )
 
 
 def test_goto_respects_the_speed_limit() -> None:
@@ -362,7 +389,8 @@ def test_a_percept_tells_the_truth_by_default() -> None:
     assert sim.percept("attack-2") is view
     sim.step({})
     later = sim.percept("attack-2")
-    assert (later.tick, later.time) == (1, pytest.approx(0.1))
+    assert later.tick == 1
+    assert later.time == pytest.approx(0.1)
 
 
 class ShiftedPose:
@@ -426,6 +454,11 @@ def test_noise_comes_from_its_own_stream_and_never_moves_the_world() -> None:
             "got (1.0, 2.0)",
         ),
         (
+            {ROBOT: command("goto", target=(1.0, 2.0, 0.0), believed=(1.0, math.nan, 0.0))},
+            "command for attack-1: believed must be a pose (x, y, theta) of finite numbers, "
+            "got (1.0, nan, 0.0)",
+        ),
+        (
             {ROBOT: command("walk", vx=math.nan)},
             "command for attack-1: vx must be a finite number, got nan",
         ),
@@ -442,6 +475,7 @@ def test_noise_comes_from_its_own_stream_and_never_moves_the_world() -> None:
         "infinite-pass",
         "goto-without-target",
         "goto-short-target",
+        "goto-nan-belief",
         "nan-rate",
         "rate-not-a-number",
     ],

@@ -1,0 +1,93 @@
+"""The motion skills' commands: a go-to says which pose it was chosen from."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import pytest
+
+from agents import skills
+from agents.opponents import defender
+from agents.players import Keeper, ReactiveAttacker
+from agents.skills import View
+from bus.messages import MotorCommand
+from field_sim.profile import default_profile
+from tests.agents.harness import Team, percept
+
+POSE = (-1000.0, 250.0, 0.3)
+
+
+def view(pose: tuple[float, float, float] = POSE, ball: tuple[float, float] = (500.0, 0.0)) -> View:
+    return View.of(percept("attack-1", pose, ball, tick=7))
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        skills.go_to(view(), (0.0, 0.0)),
+        skills.go_to(view(), (0.0, 0.0), heading=1.0),
+        skills.get_ball(view(), 0.0),
+        view().command("goto", target=(1.0, 2.0, 3.0)),
+    ],
+    ids=["go-to", "go-to-heading", "get-ball", "command"],
+)
+def test_a_goto_carries_the_pose_the_robot_believes(command: MotorCommand) -> None:
+    assert command.action == "goto"
+    assert command.believed == POSE
+
+
+def test_a_goto_may_name_another_believed_pose() -> None:
+    command = view().command("goto", target=(1.0, 2.0, 3.0), believed=(0.0, 0.0, 0.0))
+    assert command.believed == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        skills.turn_to(view(), 1.0),
+        skills.stand(view()),
+        view().command("kick", kick="forward"),
+        view().command("grab"),
+        view().command("stop"),
+    ],
+    ids=["turn", "stand", "kick", "grab", "stop"],
+)
+def test_other_commands_carry_no_believed_pose(command: MotorCommand) -> None:
+    assert command.believed is None
+
+
+def test_the_defender_engaging_the_ball_goes_from_its_believed_pose() -> None:
+    # Its own target clamped into its region: the command it builds, not get_ball's.
+    rules = replace(default_profile().defender, reaction=0.0)
+    pose = (1500.0, 300.0, math.pi)
+    command = defender("cyan", rules).act(View.of(percept("defend-1", pose, (900.0, 0.0), tick=1)))
+    assert (command.action, command.believed) == ("goto", pose)
+
+
+@pytest.mark.parametrize(
+    ("brain", "pose", "ball"),
+    [
+        (ReactiveAttacker("attack-1"), (-1000.0, 250.0, 0.3), (500.0, 0.0)),
+        (Keeper("defend-2", "goalie"), (2450.0, 100.0, math.pi), (1000.0, 0.0)),
+    ],
+    ids=["reactive-attacker", "goalie"],
+)
+def test_the_players_without_filters_believe_their_percept(
+    brain: ReactiveAttacker | Keeper, pose: tuple[float, float, float], ball: tuple[float, float]
+) -> None:
+    command = brain.on_percept(percept(brain.name, pose, ball, tick=1)).command
+    assert (command.action, command.believed) == ("goto", pose)
+
+
+def test_the_cbr_attacker_goes_from_its_filtered_pose_not_the_percept() -> None:
+    team = Team.of(["attack-1"])
+    jitter = [(100.0 * (-1) ** i, -60.0 * (-1) ** (i // 2), 0.05 * (-1) ** i) for i in range(30)]
+    for dx, dy, dtheta in jitter:
+        seen = (-1000.0 + dx, 250.0 + dy, 0.3 + dtheta)
+        command = team.step({"attack-1": seen}, (500.0, 0.0))["attack-1"]
+    belief = team.brains["attack-1"].belief()
+    assert isinstance(command, MotorCommand) and belief is not None
+    assert command.action == "goto"
+    assert command.believed == belief.pose
+    assert math.dist(belief.pose[:2], seen[:2]) > 50.0  # the filter, not the last percept
