@@ -105,6 +105,8 @@ class SimulatorProcess:
         self._barrier = TickBarrier()
         self._pacer = WallPacer(settings.period)
         self._has_world = False
+        self._started = False  # the trial's world has played (a reset now would replay it)
+        self._reset_events: tuple[SimEvent, ...] = ()
         self._opened = False
         # Bumped by every reset, start and stop, so a wait knows its tick was overtaken.
         self._generation = 0
@@ -256,7 +258,9 @@ class SimulatorProcess:
             where = f"trial {self.core.trial}"
             self._reject("stale_control", f"{control.command} of trial {control.trial} ({where})")
             return
-        if control.command == "reset":
+        if control.command == "reset" and self._has_world and control.trial == self.core.trial:
+            self._reset_again(control)
+        elif control.command == "reset":
             scenario = control.scenario or self.settings.autostart
             if scenario is None:
                 self._reject("bad_control", f"reset of trial {control.trial} without a scenario")
@@ -281,15 +285,27 @@ class SimulatorProcess:
             self._reject("bad_control", f"reset of trial {trial} refused: {error}")
             return
         self._has_world = True
+        self._started = False
+        self._reset_events = tuple(events)
         self._barrier.clear()
         self._missed = ()
         self.playing = False
         self._changed()
         if control is not None:
             self._obeyed(control)
-        self._publish_events(events)
+        self._publish_events(self._reset_events)
+
+    def _reset_again(self, control: TrialControl) -> None:
+        """The referee resends a reset whose confirmation it missed (or the bus doubled it):
+        confirm it again; rebuilding a world that has started would replay its trial."""
+        if self._started:
+            self._reject("stale_control", f"reset of trial {control.trial}, which has started")
+            return
+        self._obeyed(control)
+        self._publish_events(self._reset_events)
 
     def _start(self) -> None:
+        self._started = True
         if not self.playing:
             self.playing = True
             self._pacer.restart()

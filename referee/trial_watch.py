@@ -83,6 +83,8 @@ class TrialWatch:
     backups: dict[str, int] = field(default_factory=dict)
     cases: list[CaseAssigned] = field(default_factory=list)
     aborts: int = 0
+    repairs: int = 0  # times the world contradicted the trial and was started again
+    _contradicted_since: float | None = None
     _sent: tuple[ControlCommand, float, int] | None = None
     _trial_of: dict[str, int] = field(default_factory=dict)
     _heard: set[tuple[object, ...]] = field(default_factory=set)
@@ -152,11 +154,34 @@ class TrialWatch:
             return self._reset_seen(now)
         if status.playing:
             self._start_seen(now)
+            self._contradicted_since = None
         elif self.phase == "ended":
             self._stop_seen()
+        elif self.phase == "playing":
+            return self._contradicted(status, now)
         if self.phase == "playing" and self.judge.tick(status.time) is not None:
             return self._end(now)
         return []
+
+    def _contradicted(self, status: SimStatus, now: float) -> list[TrialControl]:
+        """The world of our trial stands still while we think it plays: a lost or refused
+        start, a stray stop, a simulator that rebuilt the world. One late status can say so
+        too, so the contradiction must last `RESEND_AFTER`; then the trial is started again
+        (from scratch if the world is back at its first tick)."""
+        if self._contradicted_since is None:
+            self._contradicted_since = now
+        if now - self._contradicted_since < RESEND_AFTER:
+            return []
+        self._contradicted_since = None
+        self.repairs += 1
+        if status.tick == 0:
+            self.judge = TrialJudge(
+                timeout=self.timeout, possession=self.possession, window=self.possession_window
+            )
+            plan = self.plan
+            self.tracer = TraceRecorder(plan.scenario_key, plan.approach, plan.number)
+        self.phase = "starting"
+        return self._send("start", now)
 
     # --- what the referee overhears of the attack team ---------------------------------
 

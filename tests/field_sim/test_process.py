@@ -313,6 +313,25 @@ async def test_controls_only_from_the_referee_and_never_for_an_older_trial(
     assert refereed.process.core.trial == 2
 
 
+async def test_a_reset_sent_again_is_confirmed_but_never_rebuilds_a_started_world(
+    refereed: Rig,
+) -> None:
+    """The referee resends a reset whose event it missed, and a bus may double one: before
+    the start the simulator confirms it again; after, a rebuilt world would replay the
+    trial from its first tick, so it is refused and the world plays on."""
+    refereed.control("reset", 2, scenario=SCENARIO, seed=5)
+    await refereed.watch.event("reset")
+    refereed.control("reset", 2, scenario=SCENARIO, seed=5)
+    again = await refereed.watch.event("reset")
+    assert (again.trial, again.tick, dict(refereed.process.rejected)) == (2, 0, {})
+    refereed.control("start", 2)
+    await refereed.watch.status(lambda s: s.playing and s.tick >= 3)
+    refereed.control("reset", 2, scenario=SCENARIO, seed=5)
+    later = await refereed.watch.status(lambda s: s.tick >= 6)
+    assert (later.trial, later.playing) == (2, True)
+    assert dict(refereed.process.rejected) == {"stale_control": 1}
+
+
 def test_the_step_timeout_must_be_positive() -> None:
     with pytest.raises(ValueError) as raised:
         SimSettings(step_timeout=0.0)

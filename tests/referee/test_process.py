@@ -154,6 +154,47 @@ def test_a_second_reset_event_is_the_answer_to_a_reset_sent_twice() -> None:
     assert watch.phase == "starting"
 
 
+def _playing(watch: TrialWatch) -> None:
+    watch.begin(0.0)
+    watch.on_event(event("reset"), 0.1)
+    watch.on_event(event("start"), 0.2)
+    watch.on_status(status(2.0, True), 0.3)
+    assert watch.phase == "playing"
+
+
+@pytest.mark.parametrize(
+    ("paused_at", "restarted"),
+    [(0.0, True), (2.0, False)],
+    ids=["world-rebuilt", "world-stopped"],
+)
+def test_a_world_that_stands_still_while_the_trial_plays_is_started_again(
+    paused_at: float, restarted: bool
+) -> None:
+    """Paused at its first tick, the world was rebuilt: the trial starts over from scratch.
+    Paused later, it was stopped: it is started again where it stands."""
+    watch = TrialWatch(PLAN)
+    _playing(watch)
+    watch.on_event(event("touch", 1.5, robot="defend-1"), 0.35)
+    judge = watch.judge
+    # One late status may say so before the truth: the contradiction must last.
+    assert watch.on_status(status(paused_at, False), 1.0) == []
+    assert watch.on_status(status(paused_at, False), 1.0 + RESEND_AFTER / 2) == []
+    (start,) = watch.on_status(status(paused_at, False), 1.0 + RESEND_AFTER)
+    assert (start.command, start.trial, watch.phase, watch.repairs) == ("start", 7, "starting", 1)
+    assert (watch.judge is not judge) == restarted
+    watch.on_status(status(paused_at + 0.1, True), 2.5)
+    assert (watch.phase, watch.next_due()) == ("playing", None)
+
+
+def test_a_late_paused_status_between_playing_ones_repairs_nothing() -> None:
+    watch = TrialWatch(PLAN)
+    _playing(watch)
+    for at in range(30):
+        playing = at % 2 == 1
+        assert watch.on_status(status(2.0 + at / 10, playing), 0.4 + at / 10) == []
+    assert (watch.phase, watch.repairs) == ("playing", 0)
+
+
 @pytest.mark.parametrize(
     ("command", "prepare"),
     [
