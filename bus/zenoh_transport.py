@@ -12,6 +12,11 @@ A session proves who it is as its `bus.credentials` say: a user and password (Ze
 session enforces `RouterSecurity` (the users' passwords, the access-control list of
 `bus.acl`, its TLS files). Without either, a session is open to anyone (`--insecure`).
 
+Each publisher sends as `bus.qos.delivery_of` says for its key (the streams drop on a full
+queue, the reliable messages block at a higher priority), and a router bounds how long it
+waits for a stuck link (`bus.qos.ROUTER_SETTINGS`): a stopped subscriber delays nobody else
+for more than that.
+
 Zenoh calls back on its own threads. A callback only copies the sample's key and bytes
 into a bounded inbox and, if the loop has not been woken yet, wakes it with
 `loop.call_soon_threadsafe`; decoding and handlers run on the asyncio loop. When the inbox
@@ -29,7 +34,7 @@ import re
 import threading
 from collections import Counter, deque
 from collections.abc import Callable
-from typing import Any, Literal
+from typing import Any, Final, Literal, get_args
 
 import zenoh
 
@@ -37,6 +42,7 @@ from bus import codec, keys
 from bus.credentials import NO_CREDENTIALS, ClientSecurity, RouterSecurity, TlsFiles
 from bus.errors import TransportError
 from bus.messages import Message
+from bus.qos import ROUTER_SETTINGS, Delivery, Priority, delivery_of
 from bus.transport import Dispatcher, LivelinessHandler, M, MessageHandler, TransportStats
 
 Mode = Literal["client", "peer", "router"]
@@ -102,6 +108,10 @@ def session_config(
     if connect_timeout > 0.0:
         # Keep retrying until the router is up (compose starts services in any order).
         config.insert_json5("connect/timeout_ms", str(int(connect_timeout * 1000)))
+    if mode == "router":
+        # The router is the process that sees a stopped subscriber's link fill up.
+        for path, number in ROUTER_SETTINGS.items():
+            config.insert_json5(path, str(number))
     for path, value in security_settings(security).items():
         config.insert_json5(path, json.dumps(value))
     return config
@@ -144,6 +154,21 @@ def open_session(config: zenoh.Config, what: str) -> zenoh.Session:
     except zenoh.ZError as error:
         raise TransportError(f"{what}: {zenoh_reason(error)}") from None
 
+
+def declare_publisher(session: zenoh.Session, key: str, delivery: Delivery) -> zenoh.Publisher:
+    """A publisher on `key` that sends as `delivery` says."""
+    return session.declare_publisher(
+        key,
+        congestion_control=_CONGESTION[delivery.congestion],
+        priority=_PRIORITY[delivery.priority],
+        express=delivery.express,
+    )
+
+
+_CONGESTION: Final = {"drop": zenoh.CongestionControl.DROP, "block": zenoh.CongestionControl.BLOCK}
+_PRIORITY: Final[dict[str, zenoh.Priority]] = {
+    name: getattr(zenoh.Priority, name.upper()) for name in get_args(Priority)
+}
 
 SampleItem = tuple[Callable[[str, Any], None], str, Any]
 
@@ -220,15 +245,13 @@ class ZenohTransport:
         loop: asyncio.AbstractEventLoop,
         *,
         max_pending: int = DEFAULT_MAX_PENDING,
-        express: bool = False,
-        block: bool = True,
+        delivery: Callable[[str], Delivery] = delivery_of,
     ) -> None:
         self.session = session
         self.stats = TransportStats()
         self._dispatch = Dispatcher(self.stats)
         self._inbox = SampleInbox(loop, max_pending, self._dispatch)
-        self._express = express
-        self._congestion = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
+        self._delivery = delivery
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._owned: list[_Declared] = []
         self._closed = False
@@ -242,20 +265,15 @@ class ZenohTransport:
         loop: asyncio.AbstractEventLoop | None = None,
         connect_timeout: float = 0.0,
         max_pending: int = DEFAULT_MAX_PENDING,
-        express: bool = False,
-        block: bool = True,
+        delivery: Callable[[str], Delivery] = delivery_of,
         security: ClientSecurity = NO_CREDENTIALS,
     ) -> ZenohTransport:
         """Connect to the router at `endpoint` (retrying up to `connect_timeout` seconds) as
         `security` says (a secured router refuses a session without valid credentials).
 
-        Deliveries go to `loop` (default: the running loop). `express` sends each message on
-        its own instead of letting Zenoh batch it with the next ones; measured on loopback it
-        buys no latency and costs the publisher 15-30 times more per put, so it is off.
-        `block` waits for room in the session's send queue rather than dropping the message
-        after a millisecond (Zenoh's default): on a busy machine a burst of percepts
-        overflows that queue, and lockstep cannot afford to lose a command. Lost messages
-        are the chaos plan's business, not the transport's.
+        Deliveries go to `loop` (default: the running loop). Each key is published as
+        `delivery(key)` says (default `bus.qos.delivery_of`; a benchmark's baseline passes
+        another policy).
         """
         if loop is None:
             loop = asyncio.get_running_loop()
@@ -264,7 +282,7 @@ class ZenohTransport:
             mode, connect=(endpoint,), connect_timeout=connect_timeout, security=security
         )
         session = open_session(config, f"cannot connect to the router at {endpoint}")
-        return cls(session, loop, max_pending=max_pending, express=express, block=block)
+        return cls(session, loop, max_pending=max_pending, delivery=delivery)
 
     @property
     def closed(self) -> bool:
@@ -280,9 +298,7 @@ class ZenohTransport:
         publisher = self._publishers.get(key)
         if publisher is None:
             keys.check_key_expr(key, concrete=True)
-            publisher = self.session.declare_publisher(
-                key, express=self._express, congestion_control=self._congestion
-            )
+            publisher = declare_publisher(self.session, key, self._delivery(key))
             self._publishers[key] = publisher
         try:
             publisher.put(payload)

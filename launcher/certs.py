@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Final
 
 from bus.acl import DEFAULT_ROBOTS, ROUTER, Roster, RosterError, access_control
 from bus.credentials import ClientSecurity, TlsFiles
+from bus.qos import WAIT_BEFORE_CLOSE_US, WAIT_BEFORE_DROP_US
 
 if TYPE_CHECKING:
     from cryptography import x509
@@ -151,6 +152,13 @@ def make_certificates(
     return [path.name for path in files]
 
 
+# bus.qos.ROUTER_SETTINGS, as zenohd's `transport/link/tx/queue/congestion_control`.
+ROUTER_WAITS: Final = {
+    "block": {"wait_before_close": WAIT_BEFORE_CLOSE_US},
+    "drop": {"wait_before_drop": WAIT_BEFORE_DROP_US},
+}
+
+
 def zenohd_config(acl: dict[str, object], secrets_dir: str) -> dict[str, object]:
     """An eclipse/zenoh router's whole configuration: TLS with mTLS, the ACL, no scouting."""
     where = secrets_dir.rstrip("/")
@@ -165,7 +173,9 @@ def zenohd_config(acl: dict[str, object], secrets_dir: str) -> dict[str, object]
                     "listen_certificate": f"{where}/router_cert",
                     "listen_private_key": f"{where}/router_key",
                     "enable_mtls": True,
-                }
+                },
+                # How long a stopped subscriber may stall the healthy sessions (bus.qos).
+                "tx": {"queue": {"congestion_control": ROUTER_WAITS}},
             }
         },
         "access_control": acl,

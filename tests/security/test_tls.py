@@ -73,5 +73,8 @@ def test_the_zenohd_configuration_is_one_zenoh_reads(pki: tuple[Path, Path]) -> 
     assert json.loads(config.get_json("listen/endpoints")) == ["tls/0.0.0.0:7447"]
     assert json.loads(config.get_json("transport/link/tls/enable_mtls")) is True
     assert json.loads(config.get_json("access_control/default_permission")) == "deny"
+    waits = json.loads(config.get_json("transport/link/tx/queue/congestion_control"))
+    assert waits["block"]["wait_before_close"] == 20_000
+    assert waits["drop"]["wait_before_drop"] == 1_000
     acl = json.loads((ours / "acl.json").read_text())
     assert acl["subjects"][0] == {"id": "sim", "cert_common_names": ["sim"]}

@@ -1,0 +1,113 @@
+"""A listener process: how late, and how complete, the messages on some keys reach it.
+
+    python tests/support/bus_listener.py --router tcp/127.0.0.1:7447 --match m \\
+        --name healthy --since 1234.5 cbrsoccer/m/team/attack/coord cbrsoccer/m/sim/percept/*
+
+It subscribes to each key expression, then declares the liveliness token
+`keys.alive("listener", <name>, <pid>)` (in that order: once a publisher hears the token,
+the router routes to the subscribers) and prints `listener <name> ready`. Publishers stamp
+each message's `time` with `time.monotonic() - since` (one clock for every process of the
+machine), so each arrival gives a delay. A message whose sender is `end` closes its key
+expression; once every one is closed it prints one line, `listener <name> heard {json}`:
+per key expression the messages heard (`count`, the `end` ones left out), the largest and
+the median delay and the largest gap between the stamps of consecutive messages heard (ms;
+a stall or a lost stretch of messages shows in both). Runs until SIGTERM or SIGINT.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import itertools
+import json
+import os
+import signal
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+from bus.keys import MatchKeys
+from bus.messages import Message
+from bus.zenoh_transport import ZenohTransport
+
+END_SENDER = "end"
+LISTENER_TEAM = "listener"
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="bus_listener")
+    parser.add_argument("--router", required=True)
+    parser.add_argument("--match", required=True)
+    parser.add_argument("--name", required=True)
+    parser.add_argument("--since", type=float, required=True, help="the stamps' time.monotonic()")
+    parser.add_argument("key_exprs", nargs="+", metavar="KEYEXPR")
+    return parser.parse_args(argv)
+
+
+class Heard:
+    """What one key expression brought: (stamp, delay) per message, and whether it ended."""
+
+    def __init__(self, since: float, on_end: Callable[[], None]) -> None:
+        self.since = since
+        self.stamps: list[float] = []
+        self.delays: list[float] = []
+        self.ended = False
+        self._on_end = on_end
+
+    def __call__(self, _key: str, message: Message) -> None:
+        if message.sender == END_SENDER:
+            self.ended = True
+            self._on_end()
+            return
+        self.stamps.append(message.time)
+        self.delays.append(time.monotonic() - self.since - message.time)
+
+    def summary(self) -> dict[str, float | int]:
+        ordered = sorted(self.stamps)
+        gaps = [later - earlier for earlier, later in itertools.pairwise(ordered)]
+        return {
+            "count": len(self.delays),
+            "max_delay_ms": round(1000.0 * max(self.delays, default=0.0), 2),
+            "median_delay_ms": round(1000.0 * statistics.median(self.delays or [0.0]), 2),
+            "max_gap_ms": round(1000.0 * max(gaps, default=0.0), 2),
+        }
+
+
+async def serve(args: argparse.Namespace) -> None:
+    loop = asyncio.get_running_loop()
+    stop = asyncio.Event()
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        loop.add_signal_handler(signum, stop.set)
+    keys = MatchKeys(args.match)
+    transport = ZenohTransport.open(args.router, loop=loop)
+    done = asyncio.Event()
+
+    def on_end() -> None:
+        if all(h.ended for h in heard.values()):
+            done.set()
+
+    heard = {key_expr: Heard(args.since, on_end) for key_expr in args.key_exprs}
+    try:
+        for key_expr, handler in heard.items():
+            transport.subscribe(key_expr, handler, Message)
+        transport.declare_liveliness(keys.alive(LISTENER_TEAM, args.name, os.getpid()))
+        print(f"listener {args.name} ready", flush=True)
+        waits = {asyncio.ensure_future(done.wait()), asyncio.ensure_future(stop.wait())}
+        await asyncio.wait(waits, return_when=asyncio.FIRST_COMPLETED)
+        if done.is_set():
+            figures = {key_expr: h.summary() for key_expr, h in heard.items()}
+            print(f"listener {args.name} heard {json.dumps(figures)}", flush=True)
+        await stop.wait()
+        for pending in waits:
+            pending.cancel()
+    finally:
+        transport.close()
+
+
+if __name__ == "__main__":
+    asyncio.run(serve(parse()))
