@@ -15,12 +15,16 @@ next belief that gets through:
   case or an older epoch (the case carries the epoch, so it repairs the election too), and
   the selector re-sends its election to a teammate still in an older epoch. Only on proof: a
   belief made after the message went out that lacks it, and newer than the belief that
-  caused the last re-send to that robot; so at most once a tick, never without a loss.
+  caused the last re-send to that robot; so at most once a tick, never without a loss. A
+  belief that confirms is itself lost as often as the message, so silence counts too: once
+  `CONFIRM_WITHIN` has passed since the message went out, each tick in which the latest
+  belief still lacks it sends it again (a lost confirmation costs one needless copy).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Final
 
 from agents.election import Election
 from bus.messages import (
@@ -33,6 +37,10 @@ from bus.messages import (
     Ready,
     SequenceDone,
 )
+
+# Simulated seconds after which a message that no belief has confirmed counts as lost: the
+# receiver's next belief (one control period) and one for its way back.
+CONFIRM_WITHIN: Final = 0.2 - 1e-6
 
 
 def implied_by(belief: Belief) -> list[CoordinationMessage]:
@@ -96,8 +104,11 @@ class Resender:
         elif isinstance(message, CaseAssigned):
             self.case = message
 
-    def due(self, election: Election, beliefs: list[Belief]) -> list[CoordinationMessage]:
-        """What to send again this tick for the teammates' latest beliefs."""
+    def due(
+        self, election: Election, beliefs: list[Belief], now: float
+    ) -> list[CoordinationMessage]:
+        """What to send again this tick (at simulated `now`) for the teammates' latest
+        beliefs."""
         fence = election.fence
         elected = self.elected if self.elected and self.elected.fence == fence else None
         case = self.case if self.case and self.case.fence == fence else None
@@ -105,8 +116,7 @@ class Resender:
             return []
         out: list[CoordinationMessage] = []
         for belief in beliefs:
-            if belief.time <= self._answered.get(belief.robot, -1.0):
-                continue  # that robot has not spoken since the last re-send it caused
+            answered = belief.time <= self._answered.get(belief.robot, -1.0)
             behind = belief.fence < fence
             lacks = (
                 case is not None
@@ -119,15 +129,18 @@ class Resender:
                 message = case
             elif elected is not None and behind:
                 message = elected
-            if message is not None and belief.time <= message.time:
-                # Made in the tick the message went out, most likely before it came: no
-                # proof of a loss. (Sending again on such a belief would halve the time a
-                # robot is out of step after a loss, at the price of sending every case
-                # twice when nothing is lost; measured, README "Robots and coordination".)
+            if message is None:
                 continue
-            if message is not None:
-                self._answered[belief.robot] = belief.time
-                if message not in out:
-                    out.append(message)
+            unconfirmed = now - message.time >= CONFIRM_WITHIN
+            if (answered or belief.time <= message.time) and not unconfirmed:
+                # Made in the tick the message went out, most likely before it came (or
+                # already answered), and a confirmation may still be on its way: no proof
+                # of a loss. (Sending again on such a belief would halve the time a robot
+                # is out of step after a loss, at the price of sending every case twice
+                # when nothing is lost; measured, README "Robots and coordination".)
+                continue
+            self._answered[belief.robot] = max(belief.time, self._answered.get(belief.robot, -1))
+            if message not in out:
+                out.append(message)
         self.resent += len(out)
         return out

@@ -208,7 +208,7 @@ class Coordination:
 
     def resend(self, beliefs: list[Belief]) -> None:
         """Send again what a teammate's belief shows it missed (`agents.repair`)."""
-        self._outbox.extend(self.resender.due(self.election, beliefs))
+        self._outbox.extend(self.resender.due(self.election, beliefs, self.now))
 
     # --- the FSM ----------------------------------------------------------------------
 

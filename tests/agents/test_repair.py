@@ -17,6 +17,7 @@ import pytest
 
 from agents.cbr_attacker import CBRAttacker
 from agents.election import ELECTION_ROUND
+from agents.repair import CONFIRM_WITHIN
 from bus.membership import make_incarnation
 from bus.messages import (
     Abort,
@@ -74,6 +75,34 @@ def test_a_lost_case_broadcast_is_sent_again_at_the_first_belief_that_lacks_it()
     assert b.state == "ADAPT" and b.reuse is not None and b.reuse.fence == (1, "attack-1")
     team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
     assert len(team.sent(CaseAssigned)) == 2  # repaired: nothing more to send
+
+
+def test_a_lost_case_whose_confirmation_is_lost_too_is_sent_again_after_two_ticks() -> None:
+    """The case and attack-2's beliefs after it are lost: no proof of the loss ever comes,
+    but silence past CONFIRM_WITHIN counts as one; a copy goes out each tick until the
+    case is held."""
+    team = Team.of()
+    lost: list[Message] = []
+
+    def lose(name: str, message: Message) -> bool:
+        case_to_b = name == "attack-2" and isinstance(message, CaseAssigned) and not lost
+        b_to_a = name == "attack-1" and isinstance(message, Belief) and bool(lost)
+        if case_to_b:
+            lost.append(message)
+        return case_to_b or (b_to_a and len(team.sent(CaseAssigned)) < 2)
+
+    team.lose = lose
+    poses = {"attack-1": FAR, "attack-2": RECEIVER_SPOT}
+    team.begin(poses, (0.0, 0.0), opponents=[DEFENDER])
+    b = team.brains["attack-2"]
+    sent_at = team.tick
+    while len(team.sent(CaseAssigned)) < 2:
+        team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
+    assert team.tick - sent_at == round(CONFIRM_WITHIN / 0.1)
+    assert b.state == "ADAPT" and b.reuse is not None and b.reuse.fence == (1, "attack-1")
+    for _ in range(3):
+        team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
+    assert len(team.sent(CaseAssigned)) == 2  # held and confirmed: nothing more
 
 
 def test_nothing_is_sent_again_when_nothing_is_lost() -> None:
