@@ -1,88 +1,142 @@
-"""Lockstep ticks per second over real Zenoh: router + sim + four scripted robot processes.
+"""Lockstep ticks per second over real Zenoh: scripted robots and the real robot processes.
 
-Each robot is its own process answering every percept with a command at once, so the
-figure is the simulator's own ceiling in lockstep: publish four percepts and a status,
-wait for four commands through the router, step the physics. Beside it, in the same run,
-the bare Zenoh round trip (raw bytes, no codec) from this process's asyncio loop to an
-echo process and back: a lockstep tick costs at least one such round trip.
+The simulator in lockstep (`cbrsoccer sim`, as `cbrsoccer run` starts it) and four robot
+processes on a router, two kinds side by side in the same run:
 
-The cost of security, side by side in the same run: the lockstep figure is taken on an
-open router, on one enforcing credentials and the match's ACL, and on one with mutual TLS
-and the ACL (`benchmarks.secured`); the bare round trip (on keys outside the match's ACL)
-on the open one only.
+- **scripted**: four `tests/support/scripted_robot.py` processes answering every percept
+  with a walk command at once, so the figure is the bus's and the simulator's ceiling;
+- **real**: the four robots `cbrsoccer run` starts (`launcher.match.robot_spec`: the two
+  CBR attackers, the defender and the goalie, their brains, beliefs, coordination and
+  timelines), the figure the target names.
+
+This process is the referee: each run resets the world to scenario 3 (seed = the run's
+number), starts it and times TICKS_PER_RUN ticks by the simulator's status, then stops it.
+The kinds take turns, ROUNDS blocks of RUNS runs each, so that a change in the machine's
+load touches both; the figures are medians over every run of a kind, and the ratio
+scripted / real is taken in the same run. Beside them, the bare Zenoh round trip (raw
+bytes, no codec) from this process's asyncio loop to an echo process and back: a lockstep
+tick costs at least one such round trip, and twice the hops through the router.
+
+The cost of security, side by side in the same run: everything on an open router, on one
+enforcing credentials and the match's ACL (what `cbrsoccer run` does by default, and the
+headline), and on one with mutual TLS and the ACL (`benchmarks.secured`); the bare round
+trip (on keys outside the match's ACL) on the open one only. `--only`-style selection:
+`BENCH_LOCKSTEP_VARIANTS=acl` measures one router.
 """
 
 from __future__ import annotations
 
 import asyncio
+import os
 import statistics
 import tempfile
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Final, Literal
 
 import zenoh
 
-from benchmarks.secured import VARIANTS, Router, start_router
-from bus.acl import WATCHER
+from benchmarks.secured import VARIANTS, Router, Variant, start_router
+from bus.acl import REFEREE, REFEREE_SENDER
 from bus.keys import MatchKeys
-from bus.messages import SimStatus
+from bus.messages import SimStatus, TrialControl
 from bus.zenoh_transport import ZenohTransport
-from tests.support.processes import PYTHON, REPO, Services
+from field_sim.scenarios import load_scenario
+from launcher.match import ROBOTS, MatchSettings, robot_spec, sim_spec
+from tests.support.processes import PYTHON, REPO, Service, Services
 
+Kind = Literal["scripted", "real"]
+KINDS: Final[tuple[Kind, ...]] = ("scripted", "real")
 MATCH = "bench"
-ROBOTS = ("attack-1", "attack-2", "defend-1", "defend-2")
-TICKS_PER_RUN = 400
-RUNS = 5
+HEADLINE: Final[Variant] = "acl"
+TICKS_PER_RUN = 300
+RUNS = 3
+ROUNDS = 2
 ROUND_TRIPS = 2000
-TARGET_TICKS_PER_SECOND = 200.0
+TARGET_TICKS_PER_SECOND = 600.0
+# The real robots within this factor of the scripted ones, in the same run.
+TARGET_RATIO = 2.0
 WAIT = 30.0
+SCENARIO = "3"
 
 
 def main(out_dir: Path) -> dict[str, Any]:
+    chosen = os.environ.get("BENCH_LOCKSTEP_VARIANTS", "")
+    variants_run = [v for v in VARIANTS if not chosen or v in chosen.split(",")]
     variants: dict[str, dict[str, Any]] = {}
+    load = [os.getloadavg()[0]]
     with tempfile.TemporaryDirectory(prefix="bench-lockstep-") as logs:
-        for variant in VARIANTS:
+        for variant in variants_run:
             services = Services(Path(logs))
             try:
                 router = start_router(services, variant, MATCH, Path(logs))
-                variants[variant] = asyncio.run(_measure(services, router))
+                variants[variant] = asyncio.run(_measure(services, router, Path(logs)))
             finally:
                 services.close()
+            load.append(os.getloadavg()[0])
             print(f"--- {variant} router ---")
             _print(variants[variant])
-    base = variants["open"]["median_ticks_per_second"]
-    cost = {v: 100.0 * (1.0 - variants[v]["median_ticks_per_second"] / base) for v in VARIANTS[1:]}
+    headline = HEADLINE if HEADLINE in variants else variants_run[0]
+    figures: dict[str, Any] = {**variants[headline], "router": headline, "variants": variants}
+    if "open" in variants:
+        base = variants["open"]
+        cost = {
+            f"{v} {kind}": 100.0
+            * (
+                1.0
+                - variants[v][kind]["median_ticks_per_second"]
+                / base[kind]["median_ticks_per_second"]
+            )
+            for v in variants
+            if v != "open"
+            for kind in KINDS
+        }
+        figures["security_cost_pct"] = cost
+        said = ", ".join(f"{name} {pct:+.1f} %" for name, pct in cost.items())
+        print(f"cost of security (lockstep ticks/s slower than open): {said}")
+        figures["median_round_trip_us"] = base["median_round_trip_us"]
+    figures["load_average"] = load
     print(
-        f"cost of security (lockstep ticks/s slower than open): acl {cost['acl']:+.1f} %, "
-        f"acl+tls {cost['acl+tls']:+.1f} %"
+        f"load average (1 min) before and after each router: {', '.join(f'{x:.2f}' for x in load)}"
     )
-    return {**variants["open"], "variants": variants, "security_cost_pct": cost}
+    return figures
 
 
-async def _measure(services: Services, router: Router) -> dict[str, Any]:
+async def _measure(services: Services, router: Router, logs: Path) -> dict[str, Any]:
     keys = MatchKeys(MATCH)
-    endpoint = router.endpoint
-    client = ZenohTransport.open(endpoint, security=router.client(WATCHER))
+    client = ZenohTransport.open(router.endpoint, security=router.client(REFEREE))
     try:
         rtt = (
-            await _round_trips(services, client, keys, endpoint) if router.variant == "open" else []
+            await _round_trips(services, client, keys, router.endpoint)
+            if router.variant == "open"
+            else []
         )
-        rates = await _lockstep(services, client, keys, router)
+        rates = await _lockstep(services, client, keys, router, logs)
     finally:
         client.close()
-    return {
+    figures: dict[str, Any] = {
         "robots": len(ROBOTS),
+        "scenario": SCENARIO,
         "ticks_per_run": TICKS_PER_RUN,
-        "runs": RUNS,
-        "ticks_per_second": rates,
-        "median_ticks_per_second": statistics.median(rates),
-        "median_tick_ms": 1000.0 / statistics.median(rates),
+        "runs_per_kind": RUNS * ROUNDS,
         "round_trips": ROUND_TRIPS,
         "median_round_trip_us": statistics.median(rtt) * 1e6 if rtt else None,
         "p90_round_trip_us": statistics.quantiles(rtt, n=10)[-1] * 1e6 if rtt else None,
         "target_ticks_per_second": TARGET_TICKS_PER_SECOND,
+        "target_ratio": TARGET_RATIO,
     }
+    for kind in KINDS:
+        median = statistics.median(rates[kind])
+        figures[kind] = {
+            "ticks_per_second": rates[kind],
+            "median_ticks_per_second": median,
+            "median_tick_ms": 1000.0 / median,
+        }
+    figures["ratio"] = (
+        figures["scripted"]["median_ticks_per_second"] / figures["real"]["median_ticks_per_second"]
+    )
+    return figures
 
 
 async def _round_trips(
@@ -120,67 +174,137 @@ async def _round_trips(
     return samples
 
 
-async def _lockstep(
-    services: Services, client: ZenohTransport, keys: MatchKeys, router: Router
-) -> list[float]:
-    endpoint = router.endpoint
-    statuses: asyncio.Queue[tuple[float, SimStatus]] = asyncio.Queue()
-    loop = asyncio.get_running_loop()
-    client.subscribe(
-        keys.sim_status, lambda key, s: statuses.put_nowait((loop.time(), s)), SimStatus
-    )
-    sim = services.start(
-        "sim",
-        [PYTHON, "-m", "field_sim", "--router", endpoint, "--match", MATCH, "--scenario", "3",
-         "--step-timeout", "1.0", *router.flags("sim")],
-    )  # fmt: skip
-    sim.wait_for("^sim ready")
-    script = str(REPO / "tests" / "support" / "scripted_robot.py")
-    for robot in ROBOTS:
-        service = services.start(
-            robot,
-            [
-                PYTHON,
-                script,
-                "--router",
-                endpoint,
-                "--match",
-                MATCH,
-                "--robot",
-                robot,
-                *router.flags(robot),
-            ],
+class _Trials:
+    """The bench as the referee: reset to the scenario, start, and time ticks by status."""
+
+    def __init__(self, client: ZenohTransport, keys: MatchKeys) -> None:
+        self.client = client
+        self.keys = keys
+        self.trial = 0
+        self.missed = 0
+        self.scenario = load_scenario(SCENARIO)
+        self.statuses: asyncio.Queue[tuple[float, SimStatus]] = asyncio.Queue()
+        loop = asyncio.get_running_loop()
+        client.subscribe(
+            keys.sim_status, lambda key, s: self.statuses.put_nowait((loop.time(), s)), SimStatus
         )
-        service.wait_for(f"^robot {robot} ready$")
 
-    async def next_status() -> tuple[float, SimStatus]:
-        return await asyncio.wait_for(statuses.get(), WAIT)
+    async def status(self) -> tuple[float, SimStatus]:
+        return await asyncio.wait_for(self.statuses.get(), WAIT)
 
-    while len((await next_status())[1].robots) < len(ROBOTS):
-        pass
-    rates = []
-    missed = 0
-    for _ in range(RUNS):
-        started, first = await next_status()
+    async def until(self, done: Callable[[SimStatus], bool], what: str) -> tuple[float, SimStatus]:
+        """The first status from now on for which `done`; RuntimeError after WAIT seconds."""
+        deadline = time.monotonic() + WAIT
+        while time.monotonic() < deadline:
+            at, status = await self.status()
+            if done(status):
+                return at, status
+        raise RuntimeError(f"no simulator status {what} in {WAIT:.0f} s")
+
+    def control(self, command: Literal["reset", "start", "stop"], seed: int = 0) -> None:
+        reset = command == "reset"
+        self.client.publish(
+            self.keys.referee_control,
+            TrialControl(
+                sender=REFEREE_SENDER,
+                time=0.0,
+                command=command,
+                trial=self.trial,
+                seed=seed if reset else 0,
+                scenario=self.scenario if reset else None,
+                number=self.trial,
+            ),
+        )
+
+    async def run(self, seed: int, robots: int) -> float:
+        """One trial from its start: TICKS_PER_RUN ticks' rate (ticks per wall second)."""
+        self.trial += 1
+        trial = self.trial
+        self.control("reset", seed)
+        await self.until(
+            lambda s: s.trial == trial and len(s.robots) == robots,
+            f"of trial {trial} with {robots} robots present",
+        )
+        self.control("start")
+        started, first = await self.until(
+            lambda s: s.trial == trial and s.playing, f"of trial {trial} playing"
+        )
         while True:
-            at, status = await next_status()
-            missed += len(status.missed)
+            at, status = await self.status()
+            self.missed += len(status.missed)
             if status.tick >= first.tick + TICKS_PER_RUN:
                 break
-        rates.append((status.tick - first.tick) / (at - started))
-    if missed:
-        print(f"warning: {missed} commands missed the step timeout during the runs")
+        self.control("stop")
+        return (status.tick - first.tick) / (at - started)
+
+
+async def _lockstep(
+    services: Services, client: ZenohTransport, keys: MatchKeys, router: Router, logs: Path
+) -> dict[Kind, list[float]]:
+    settings = _settings(logs)
+    trials = _Trials(client, keys)
+    sim = services.start("sim", [*sim_spec(settings, router.endpoint).argv, *router.flags("sim")])
+    sim.wait_for("^sim ready")
+    rates: dict[Kind, list[float]] = {kind: [] for kind in KINDS}
+    for _ in range(ROUNDS):
+        for kind in KINDS:
+            robots = _start_robots(services, kind, settings, router)
+            for _ in range(RUNS):
+                rates[kind].append(await trials.run(seed=trials.trial, robots=len(robots)))
+            for robot in robots:
+                robot.stop()
+    if trials.missed:
+        print(f"warning: {trials.missed} commands missed the step timeout during the runs")
     return rates
 
 
-def _print(figures: dict[str, Any]) -> None:
-    print(f"{'measure':<44}{'median':>12}")
-    print(
-        f"{'lockstep ticks/s (4 robot processes)':<44}{figures['median_ticks_per_second']:>12.0f}"
+def _start_robots(
+    services: Services, kind: Kind, settings: MatchSettings, router: Router
+) -> Sequence[Service]:
+    script = str(REPO / "tests" / "support" / "scripted_robot.py")
+    started = []
+    for team, number, role in ROBOTS:
+        name = f"{team}-{number}"
+        if kind == "scripted":
+            argv = [PYTHON, script, "--router", router.endpoint, "--match", MATCH, "--robot", name]
+        else:
+            argv = list(robot_spec(settings, router.endpoint, team, number, role).argv)
+        started.append(services.start(f"{name}-{kind}", [*argv, *router.flags(name)]))
+    for service in started:
+        service.wait_for(r"^robot \S+ ready")
+    return started
+
+
+def _settings(logs: Path) -> MatchSettings:
+    """What `cbrsoccer run --scenario 3 --approach cbr --clock lockstep` would launch."""
+    return MatchSettings(
+        scenario=SCENARIO,
+        approach="cbr",
+        trials=RUNS * ROUNDS * len(KINDS),
+        seed=0,
+        db=str(logs / "unused.db"),
+        run="bench",
+        clock="lockstep",
+        match=MATCH,
+        timeout=None,
+        ready_timeout=WAIT,
+        grace=5.0,
+        router_port=None,
+        recorded=0,
     )
-    print(f"{'lockstep tick (ms)':<44}{figures['median_tick_ms']:>12.2f}")
+
+
+def _print(figures: dict[str, Any]) -> None:
+    print(f"{'measure':<48}{'median':>10}")
+    for kind in KINDS:
+        rate = figures[kind]["median_ticks_per_second"]
+        print(f"{f'lockstep ticks/s, {kind} robots':<48}{rate:>10.0f}")
+        print(f"{f'lockstep tick (ms), {kind} robots':<48}{1000.0 / rate:>10.2f}")
+    print(f"{'ratio scripted / real':<48}{figures['ratio']:>10.2f}")
     if figures["median_round_trip_us"] is not None:
-        print(f"{'bare Zenoh round trip (us)':<44}{figures['median_round_trip_us']:>12.0f}")
-        print(f"{'bare Zenoh round trip p90 (us)':<44}{figures['p90_round_trip_us']:>12.0f}")
-    runs = ", ".join(f"{rate:.0f}" for rate in figures["ticks_per_second"])
-    print(f"runs: {runs} ticks/s; target >= {TARGET_TICKS_PER_SECOND:.0f}")
+        print(f"{'bare Zenoh round trip (us)':<48}{figures['median_round_trip_us']:>10.0f}")
+        print(f"{'bare Zenoh round trip p90 (us)':<48}{figures['p90_round_trip_us']:>10.0f}")
+    for kind in KINDS:
+        runs = ", ".join(f"{rate:.0f}" for rate in figures[kind]["ticks_per_second"])
+        print(f"runs, {kind}: {runs} ticks/s")
+    print(f"target: real >= {TARGET_TICKS_PER_SECOND:.0f} ticks/s, ratio <= {TARGET_RATIO:.1f}")
