@@ -11,9 +11,10 @@ between the stamps of consecutive ones (a lost stretch).
 Two variants in the same run, their runs interleaved: `before`, every key `block` at
 Zenoh's default priority and a router with Zenoh's default waits (5 s before it gives up on
 a stuck link) — the transport as it was; `after`, `bus.qos.delivery_of` and the project's
-router (`python -m bus`, `bus.qos.ROUTER_SETTINGS`). The headline per variant and traffic:
-the worst hold-up, the larger of the largest delay and the largest gap over `RUNS` runs
-(target: 50 ms after).
+router (`python -m bus`, `bus.qos.ROUTER_SETTINGS`); and `nobody`, as `after` with the slow
+listener left running: the same load with nobody stuck, the floor the machine's own
+scheduling sets. The headline per variant and traffic: the worst hold-up, the larger of the
+largest delay and the largest gap over `RUNS` runs (target: 50 ms after).
 
     python -m benchmarks slow_peer
     python -m benchmarks.bench_slow_peer --router tcp/127.0.0.1:7447   # the `before` router
@@ -55,6 +56,7 @@ def _every_key_blocks(_key: str) -> Delivery:
 VARIANTS: Final[dict[str, Callable[[str], Delivery]]] = {
     "before": _every_key_blocks,
     "after": delivery_of,
+    "nobody": delivery_of,
 }
 
 
@@ -85,7 +87,7 @@ def main(out_dir: Path) -> dict[str, Any]:
 def _one_run(logs: Path, variant: str, traffic: Traffic) -> dict[str, Any]:
     services = Services(logs)
     try:
-        if variant == "after":
+        if variant != "before":
             _, endpoint = services.router()
         else:
             endpoint = free_endpoint()
@@ -103,7 +105,8 @@ async def _burst(
 ) -> dict[str, Any]:
     publisher = ZenohTransport.open(endpoint, delivery=VARIANTS[variant])
     try:
-        outcome = await SlowPeer(services, endpoint, time.monotonic()).run(traffic, publisher)
+        peers = SlowPeer(services, endpoint, time.monotonic())
+        outcome = await peers.run(traffic, publisher, stop=variant != "nobody")
     except ServiceError:
         # The healthy listener never heard the end of its keys (a stall past its wait).
         return {"reported": False}

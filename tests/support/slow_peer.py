@@ -178,7 +178,9 @@ class SlowPeer:
         listener.wait_for(f"^listener {name} ready$", WAIT)
         return listener
 
-    async def run(self, traffic: Traffic, publisher: ZenohTransport) -> Outcome:
+    async def run(self, traffic: Traffic, publisher: ZenohTransport, stop: bool = True) -> Outcome:
+        """Burst `traffic` from `publisher` with the slow listener stopped (or, `stop` False,
+        reading: the same load with nobody stuck, for comparison)."""
         present: set[str] = set()
         both = asyncio.Event()
 
@@ -194,7 +196,8 @@ class SlowPeer:
         try:
             await asyncio.wait_for(both.wait(), WAIT)
             watch.close()
-            slow.signal(signal.SIGSTOP)
+            if stop:
+                slow.signal(signal.SIGSTOP)
             sent, longest = await burst(publisher, traffic, self.since)
             found = healthy.wait_for("^listener healthy heard (.*)$", WAIT)
         finally:
