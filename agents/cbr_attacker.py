@@ -42,7 +42,7 @@ from agents.reuse import (
     State,
 )
 from agents.skills import Point, View
-from agents.team import TeamView
+from agents.team import SILENCE, TeamView
 from bus.messages import (
     BallPercept,
     Belief,
@@ -103,6 +103,7 @@ class CBRAttacker:
         self._percept: Percept | None = None
         self._trial: int | None = None
         self._awake_since = 0.0
+        self._woke_at: float | None = None
 
     # --- what the protocol state looks like from outside ------------------------------
 
@@ -148,6 +149,8 @@ class CBRAttacker:
     def on_percept(self, percept: Percept) -> Tick:
         if percept.trial != self._trial:
             self._new_trial(percept.trial, percept.time)
+        elif self._percept is not None and percept.time - self._percept.time > SILENCE:
+            self._woke_at = percept.time  # stopped (SIGSTOP, a stall) and running again
         self._percept = percept
         self.protocol.now = percept.time
         view = self._estimate(percept)
@@ -228,6 +231,9 @@ class CBRAttacker:
         # First what teammates missed of what we sent before this tick, then this tick.
         protocol.resend(beliefs)
         held = any(b.has_ball for b in beliefs)
+        if self._just_woke(now) and protocol.reuse is not None:
+            # What it holds of its teammates is as old as its stop: not a proof they left.
+            present = present | set(protocol.reuse.roles)
         protocol.check(view, self._ball_sigma, present, held)
         if protocol.state == "INITIAL":
             self._elect_if_selector(view, present, beliefs)
@@ -246,8 +252,14 @@ class CBRAttacker:
         if team.ended:
             self.election.end()
 
+    def _just_woke(self, now: float) -> bool:
+        """Running again after a stop, and no teammate has spoken since (for at most an
+        election round): its picture of the team is as old as the stop."""
+        woke = self._woke_at
+        return woke is not None and now - woke < ELECTION_ROUND and not self.mates.heard_since(woke)
+
     def _elect_if_selector(self, view: View, present: set[str], beliefs: list[Belief]) -> None:
-        if selector_of(present) != self.name:
+        if selector_of(present) != self.name or self._just_woke(view.time):
             return
         if self.mates.lately(view.time, TAKEOVER_SILENCE) - present:
             # A teammate, its token up, fell silent only just now: most likely lost beliefs.
@@ -272,10 +284,9 @@ class CBRAttacker:
         )
         if not stale:
             return
-        if view.time - protocol.state_since < ELECTION_ROUND and self._still_claimed(beliefs):
-            # A teammate's last word is that it coordinates the epoch we ended: it has not
-            # heard the end yet (its belief will say when it has). A new coordinator now
-            # would act beside it; after a round it is taken to be cut off.
+        if view.time - protocol.state_since < ELECTION_ROUND and self._unsettled(
+            beliefs, protocol.state_since
+        ):
             return
         positions = {self.name: view.position}
         for belief in beliefs:
@@ -284,11 +295,21 @@ class CBRAttacker:
         election.adopt(election.next_fence(self.name), coordinator, view.time)
         protocol.send(CoordinatorElected, coordinator=coordinator)
 
-    def _still_claimed(self, beliefs: list[Belief]) -> bool:
-        """Whether a teammate still acts as coordinator of our epoch or an older one."""
+    def _unsettled(self, beliefs: list[Belief], since: float) -> bool:
+        """Whether what a teammate does since the epoch ended (at `since`) is unknown or
+        still in it: its last belief is older than that (one made since may say it has
+        started an epoch of its own), or says it still coordinates our epoch or an older one
+        (it has not heard the end). A new coordinator now could act beside it; after an
+        election round the teammate is taken to be cut off."""
         fence = self.election.fence
         return any(
-            b.coordinator == b.robot and b.state != "INITIAL" and not b.ended and b.fence <= fence
+            b.time < since - 1e-6
+            or (
+                b.coordinator == b.robot
+                and b.state != "INITIAL"
+                and not b.ended
+                and b.fence <= fence
+            )
             for b in beliefs
         )
 
@@ -396,6 +417,7 @@ class CBRAttacker:
 
     def _new_trial(self, trial: int, now: float) -> None:
         self._trial = trial
+        self._woke_at = None
         if not self.mates.heard_anyone:
             self._awake_since = now
         self.mates.reset(trial)

@@ -121,6 +121,10 @@ class TeamView:
             if r in self._alive and now - h.at <= within + _EPSILON
         }
 
+    def heard_since(self, since: float) -> set[str]:
+        """Teammates with a belief made at or after simulated `since`."""
+        return {r for r, h in self._heard.items() if h.at >= since - _EPSILON}
+
     def expected(self) -> set[str]:
         """Teammates whose token is up but who have not spoken in this trial."""
         return self._alive - set(self._heard)

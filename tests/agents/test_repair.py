@@ -456,3 +456,60 @@ def test_the_selector_waits_for_an_unhearing_coordinator_one_election_round_only
         ticks += 1
     # The abort came at the last tick's time: the election, a round later.
     assert (ticks, team.sent(CoordinatorElected)[-1].fence) == (ROUND_TICKS, (2, "attack-1"))
+
+
+def test_a_robot_running_again_after_a_stop_waits_to_hear_its_team() -> None:
+    """attack-1 is stopped for 3 s (nothing reaches it, it sends nothing); attack-2 takes
+    over. Running again, attack-1 holds only 3 s old beliefs: they prove no one left, so it
+    neither aborts for them nor elects alone, and joins attack-2's epoch once it hears it."""
+    team = Team.of()
+    poses = {"attack-1": FAR, "attack-2": RECEIVER_SPOT}
+    team.begin(poses, (0.0, 0.0), opponents=[DEFENDER])
+    a, b = team.brains["attack-1"], team.brains["attack-2"]
+    team.lose = lambda name, message: name == "attack-1"
+    for _ in range(30):
+        team.step({"attack-2": RECEIVER_SPOT}, (0.0, 0.0), opponents=[DEFENDER])
+    assert b.election.fence[1] == "attack-2" and a.election.fence == (1, "attack-1")
+    team.lose = None
+    before = len(team.log)
+    team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
+    by_a = [m for m in team.log[before:] if m.sender == "attack-1" and not isinstance(m, Belief)]
+    assert by_a == []
+    team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
+    assert a.election.fence == b.election.fence and b.election.fence[1] == "attack-2"
+    assert [m.fence for m in team.sent(CoordinatorElected) if m.sender == "attack-1"] == [
+        (1, "attack-1")
+    ]
+
+
+def test_the_selector_waits_for_the_belief_that_follows_a_teammates_abort() -> None:
+    """attack-2 sees attack-1's token vanish (a reset link), aborts and starts an epoch of
+    its own. Only the Abort reaches attack-1: electing on it would make two coordinators.
+    The belief attack-2 made with its Abort says what it did next; attack-1 waits for it
+    (or a later one) and joins attack-2's epoch."""
+    team = Team.of()
+    poses = {"attack-1": FAR, "attack-2": RECEIVER_SPOT}
+    team.begin(poses, (0.0, 0.0), opponents=[DEFENDER])
+    a, b = team.brains["attack-1"], team.brains["attack-2"]
+    b.on_liveliness("attack-1", False)
+
+    def reset(name: str, message: Message) -> bool:
+        if name == "attack-2":
+            return message.sender == "attack-1"  # the link is down both ways
+        return not isinstance(message, Abort)
+
+    team.lose = reset
+    team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
+    (abort,) = team.sent(Abort)
+    assert (abort.sender, abort.reason) == ("attack-2", "attack-1 left the team")
+    assert b.election.fence == (2, "attack-2") and a.state == "INITIAL"
+    b.on_liveliness("attack-1", True)
+    team.lose = lambda name, message: name == "attack-1" and isinstance(message, Belief)
+    team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
+    elections = [(1, "attack-1"), (2, "attack-2")]  # attack-2's, maybe sent again
+    assert sorted({m.fence for m in team.sent(CoordinatorElected)}) == elections
+    team.lose = None
+    team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
+    team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
+    assert a.election.fence == b.election.fence == (2, "attack-2")
+    assert sorted({m.fence for m in team.sent(CoordinatorElected)}) == elections
