@@ -15,6 +15,9 @@ from cbr.model import Problem, Vec
 from field_sim.geometry import GOALS, Goal
 
 _FIELDS = {"defending_goal", "ball", "team", "opponents"}
+# mm: 100 m either way, far beyond any field (the wire's bound on a position too); past it
+# the similarity's Gaussians overflow.
+COORDINATE_LIMIT = 1e5
 
 
 def parse_problems(text: str) -> tuple[list[Problem], bool]:
@@ -78,7 +81,11 @@ def _point(value: object, where: str) -> Vec:
             except OverflowError:  # an integer too big for a float
                 fx = fy = math.inf
             if -math.inf < fx < math.inf and -math.inf < fy < math.inf:
-                return (fx, fy)
+                if abs(fx) <= COORDINATE_LIMIT and abs(fy) <= COORDINATE_LIMIT:
+                    return (fx, fy)
+                raise ProblemError(
+                    f"{where}: {json.dumps(value)} is outside ±{COORDINATE_LIMIT:.0f} mm"
+                )
     raise ProblemError(f"{where}: expected [x, y] numbers, got {json.dumps(value)}")
 
 

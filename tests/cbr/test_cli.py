@@ -104,10 +104,11 @@ def test_retrieve_a_list_from_standard_input_with_explain() -> None:
         ('{"defending_goal": "red", "ball": [0, 0], "team": {}}', "cbrsoccer cases retrieve: standard input: problem.defending_goal: 'red' is not one of yellow, cyan"),
         ('{"defending_goal": "cyan", "ball": [0], "team": {}}', "cbrsoccer cases retrieve: standard input: problem.ball: expected [x, y] numbers, got [0]"),
         ('[{"defending_goal": "cyan", "ball": [0, 0], "team": {"1": "here"}}]', 'cbrsoccer cases retrieve: standard input: problem[0].team.1: expected [x, y] numbers, got "here"'),
+        ('{"defending_goal": "cyan", "ball": [0, 0], "team": {"1": [1e300, 0]}}', "cbrsoccer cases retrieve: standard input: problem.team.1: [1e+300, 0] is outside ±100000 mm"),
         ('{"defending_goal": "cyan", "ball": [0, 0], "team": {}, "speed": 1}', "cbrsoccer cases retrieve: standard input: problem.speed: unknown field"),
         ("3", "cbrsoccer cases retrieve: standard input: problem: expected an object, got int"),
     ],
-    ids=["not-json", "missing-goal", "bad-goal", "short-ball", "bad-robot", "unknown-field", "not-object"],
+    ids=["not-json", "missing-goal", "bad-goal", "short-ball", "bad-robot", "huge", "unknown-field", "not-object"],
 )  # fmt: skip
 def test_a_malformed_problem_is_one_line_and_exit_2(stdin: str, message: str) -> None:
     done = cbrsoccer("cases", "retrieve", "-", stdin=stdin)
