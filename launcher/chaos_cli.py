@@ -140,6 +140,11 @@ def _distributed(
         known = {r.name: r for r in store.runs()}.get(name)
         label = open_scenario(args.scenario).label  # the trials' rows know it by its label
         recorded = len(store.recorded(known, label, approach)) if known else 0
+        # A rerun resumes the run: the checkers judge what this match records, against this
+        # match's timeline (the earlier trials were judged with theirs).
+        earlier = (
+            {t.number for t in store.trials(known) if t.approach == approach} if known else set()
+        )
     settings = MatchSettings(
         scenario=args.scenario,
         approach=approach,
@@ -174,7 +179,11 @@ def _distributed(
         run = store.find_run(name)
         trials = [t for t in store.trials(run) if t.approach == approach] if run else []
     timeline = report.timeline
-    rows = [RecordedTrial(name, t.scenario, t.approach, t.number) for t in trials]
+    rows = [
+        RecordedTrial(name, t.scenario, t.approach, t.number)
+        for t in trials
+        if t.number not in earlier
+    ]
     checks = check(timeline, rows, clock="wall")
     write_timeline(folder, f"{plan.name}-{approach}", timeline)
     return summarise(

@@ -74,6 +74,7 @@ class Nemesis:
         self._counts: Counter[str] = Counter()
         self._transport: Transport | None = None
         self._moment: tuple[int | None, int, float, int] | None = None
+        self._pauses: dict[int, tuple[Child, ProcessFault]] = {}  # pid → the pause holding it
 
     async def open(
         self, router: str, match: str, *, security: ClientSecurity = NO_CREDENTIALS
@@ -121,11 +122,13 @@ class Nemesis:
     def _on_status(self, _key: str, status: SimStatus) -> None:
         if status.trial != self._trial:
             self._close_windows()
+            self._end_pauses()
             self._trial = status.trial
         if not status.playing:
-            # The trial is over (or not begun): its windows close with it, so that a robot
-            # cut off by one is back for the referee's next reset.
+            # The trial is over (or not begun): its windows and pauses close with it, so
+            # that a robot cut off or stopped by one is back for the referee's next reset.
             self._close_windows()
+            self._end_pauses()
             return
         number = self._numbers.get(status.trial)
         self._moment = (number, status.trial, status.time, status.tick)
@@ -157,6 +160,7 @@ class Nemesis:
         if fault.kind == "pause":
             child.paused = True
             child.signal(signal.SIGSTOP)
+            self._pauses[child.pid] = (child, fault)
             self._process_entry(child, "pause", fault, role)
             duration = fault.duration if fault.duration is not None else 0.0
             self._later(duration, lambda: self._resume(child, fault))
@@ -167,7 +171,14 @@ class Nemesis:
         if fault.restart_after is not None:
             self._later(fault.restart_after, lambda: self._spawn(self._restart(name)))
 
+    def _end_pauses(self) -> None:
+        """A trial's pauses end with it: a robot still stopped when the next trial starts
+        would play it stopped (and no teammate of that trial could take over from it)."""
+        for child, fault in list(self._pauses.values()):
+            self._resume(child, fault)
+
     def _resume(self, child: Child, fault: ProcessFault) -> None:
+        self._pauses.pop(child.pid, None)
         if child.paused and child.returncode is None:
             child.paused = False
             child.signal(signal.SIGCONT)

@@ -216,6 +216,57 @@ def test_a_blackholed_link_drops_the_robot_and_the_match_goes_on(tmp_path: Path)
         assert checks[name]["verdict"] == "valid", checks[name]["summary"]
 
 
+LONG_PAUSE = """name = "long-pause"
+description = "attack-1 stopped half a second into the first trial, for longer than any trial"
+seed = 5
+
+[[fault]]
+kind = "pause"
+target = "attack-1"
+at = 0.5
+duration = 600.0
+trials = [0]
+"""
+
+
+@pytest.mark.integration
+@pytest.mark.timeout(300)
+def test_a_pause_ends_with_its_trial_and_a_rerun_judges_only_its_own_trials(
+    tmp_path: Path,
+) -> None:
+    """The next trial must not start with a robot still stopped by the last one's fault;
+    and a rerun into the same report resumes the run, judging what it recorded itself."""
+    plan = tmp_path / "long-pause.toml"
+    plan.write_text(LONG_PAUSE)
+    report_dir = tmp_path / "report"
+
+    def chaos(trials: int) -> dict[str, object]:
+        done = subprocess.run(
+            [PYTHON, "-m", "launcher", "chaos", str(plan), "--trials", str(trials),
+             "--report", str(report_dir)],
+            cwd=REPO, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=280,
+        )  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        [report] = json.loads((report_dir / "report.json").read_text())
+        assert report["verdict"] == "valid", report
+        return report  # type: ignore[no-any-return]
+
+    first = chaos(2)
+    assert (first["trials"], first["faults"]) == (2, {"pause": 1})
+    with Store.open(report_dir / "chaos.db", readonly=True) as store:
+        run = store.run_named("long-pause-cbr-3-1")
+        stops = [
+            (e.data["event"], e.trial) for e in store.timeline(run)
+            if e.kind == "process" and e.process == "attack-1"
+            and e.data["event"] in ("pause", "resume")
+        ]  # fmt: skip
+        first_trial = min(t.trial for t in store.timeline(run) if t.trial is not None)
+    assert stops == [("pause", first_trial), ("resume", first_trial)]
+    again = chaos(3)
+    durability = next(c for c in again["checks"] if c["name"] == "durability")  # type: ignore[union-attr]
+    assert (again["trials"], durability["verdict"]) == (3, "valid")
+
+
 def test_a_duplicated_case_broadcast_is_one_case_used() -> None:
     trial = play("duplicate-20").trial
     sent = {
