@@ -151,6 +151,7 @@ class CBRAttacker:
             self._new_trial(percept.trial, percept.time)
         elif self._percept is not None and percept.time - self._percept.time > SILENCE:
             self._woke_at = percept.time  # stopped (SIGSTOP, a stall) and running again
+            self.protocol.woke(self._percept.time, percept.time)
         self._percept = percept
         self.protocol.now = percept.time
         view = self._estimate(percept)

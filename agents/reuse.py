@@ -127,6 +127,15 @@ class Coordination:
         self.aborts = []
         self.state, self.state_since = "INITIAL", now
 
+    def woke(self, stopped_at: float, now: float) -> None:
+        """Running again after a stop: what it heard while stopped it handled on the clock
+        of its last percept (`stopped_at`), so an epoch or state it entered then starts now
+        (else a case would look stale, or a state timed out, the moment it wakes)."""
+        if self.election.adopted_at >= stopped_at:
+            self.election.adopted_at = now
+        if self.state_since >= stopped_at:
+            self.state_since = now
+
     def pause(self) -> None:
         """The world is not playing: every case is over."""
         if self.reuse is not None:

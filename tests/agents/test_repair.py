@@ -513,3 +513,33 @@ def test_the_selector_waits_for_the_belief_that_follows_a_teammates_abort() -> N
     team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
     assert a.election.fence == b.election.fence == (2, "attack-2")
     assert sorted({m.fence for m in team.sent(CoordinatorElected)}) == elections
+
+
+def test_what_a_stopped_robot_hears_while_stopped_starts_its_clocks_when_it_wakes() -> None:
+    """No case fits: attack-2, alone while attack-1 is stopped, names itself coordinator
+    again every election round. attack-1 handles what queued up while it was stopped on
+    the clock of its last percept; the epoch it adopts then must not look a round old the
+    moment it wakes (it would elect at once, beside attack-2)."""
+    team = Team.of()
+    poses = {"attack-1": (-2000.0, -1500.0, 0.0), "attack-2": (1800.0, 0.0, 0.0)}
+    ball = (2000.0, 1000.0)  # no case fits this ball
+    team.begin(poses, ball)
+    a, b = team.brains["attack-1"], team.brains["attack-2"]
+    queued: list[Message] = []
+
+    def stopped(name: str, message: Message) -> bool:
+        if name == "attack-1":
+            queued.append(message)
+        return name == "attack-1"
+
+    team.lose = stopped
+    for _ in range(30):
+        team.step({"attack-2": poses["attack-2"]}, ball)
+    team.lose = None
+    for message in queued:
+        a.on_message(message)  # the backlog, before the first percept after the stop
+    assert a.election.fence == b.election.fence and a.election.coordinator == "attack-2"
+    elected = len(team.sent(CoordinatorElected))
+    team.step(poses, ball)
+    team.step(poses, ball)
+    assert [m.sender for m in team.sent(CoordinatorElected)[elected:]] == []
