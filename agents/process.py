@@ -61,7 +61,9 @@ __all__ = [
 
 class RobotProcess(RobotCore):
     """The core on the running asyncio loop: a percept from the bus is answered after the
-    loop's current batch of callbacks, so that the newest of a burst is the one answered."""
+    loop's current batch of callbacks, so that the newest of a burst is the one answered
+    (or after the transport's current batch: `call_soon`, for a transport that delivers on
+    its own threads)."""
 
     def __init__(
         self,
@@ -75,6 +77,7 @@ class RobotProcess(RobotCore):
         timeline: Timeline | None = None,
         loop: asyncio.AbstractEventLoop | None = None,
         cases: str | None = None,
+        call_soon: Callable[[Callable[[], None]], object] | None = None,
     ) -> None:
         self._loop = loop
         watch = None if observe is None else (lambda _core: observe(self))
@@ -86,7 +89,7 @@ class RobotProcess(RobotCore):
             emit=emit,
             observe=watch,
             timeline=timeline,
-            call_soon=self._soon,
+            call_soon=call_soon or self._soon,
             cases=cases,
         )
 
@@ -116,7 +119,11 @@ async def serve(
     `cases` is the digest of a CBR attacker's case base, which its line-up token states.
     """
     loop = asyncio.get_running_loop()
-    transport = ZenohTransport.open(router, connect_timeout=connect_timeout, security=security)
+    # The brain runs on Zenoh's threads (no loop hop: bus.inline), unless a fault plan's
+    # wrapper delivers delayed messages on the loop: then everything stays on the loop.
+    transport = ZenohTransport.open(
+        router, connect_timeout=connect_timeout, security=security, inline=hooks.wrap is None
+    )
     # Only now: until there is a session to close, the default SIGTERM (die) is right, and
     # a robot still waiting for its router must not hold off the signal for the timeout.
     stop = asyncio.Event()
@@ -125,11 +132,23 @@ async def serve(
     try:
         talk = hooks.transport(transport, MatchKeys(spec.match), timeline or NullTimeline())
         robot = RobotProcess(
-            spec, brain, talk, incarnation, emit=emit, timeline=timeline, loop=loop, cases=cases
+            spec,
+            brain,
+            talk,
+            incarnation,
+            emit=emit,
+            timeline=timeline,
+            loop=loop,
+            cases=cases,
+            call_soon=transport.call_soon,
         )
-        robot.start()
-        emit(f"robot {spec.name} ready ({spec.describe()}) on {router}")
+        # Nothing reaches the brain before it is on the bus and has said so.
+        with transport.hold():
+            robot.start()
+            emit(f"robot {spec.name} ready ({spec.describe()}) on {router}")
         await stop.wait()
-        emit(f"robot {spec.name} stopping")
+        with transport.hold():
+            emit(f"robot {spec.name} stopping")
+            transport.close()
     finally:
         transport.close()

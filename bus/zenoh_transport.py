@@ -21,7 +21,10 @@ Zenoh calls back on its own threads. A callback only copies the sample's key and
 into a bounded inbox and, if the loop has not been woken yet, wakes it with
 `loop.call_soon_threadsafe`; decoding and handlers run on the asyncio loop. When the inbox
 is full the sample is dropped and counted (`queue_full`): a slow loop must never block
-Zenoh's threads, which would stall every session sharing the router link.
+Zenoh's threads, which would stall every session sharing the router link. `inline=True`
+skips the loop: the handlers run on Zenoh's threads, one at a time in arrival order
+(`bus.inline.InlineInbox`), for processes whose handlers are short and that say where
+their own code must not run beside a handler (`hold`).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ import re
 import threading
 from collections import Counter, deque
 from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from typing import Any, Final, Literal, get_args
 
 import zenoh
@@ -41,6 +45,7 @@ import zenoh
 from bus import codec, keys
 from bus.credentials import NO_CREDENTIALS, ClientSecurity, RouterSecurity, TlsFiles
 from bus.errors import TransportError
+from bus.inline import InlineInbox
 from bus.messages import Message
 from bus.qos import ROUTER_SETTINGS, Delivery, Priority, delivery_of
 from bus.transport import Dispatcher, LivelinessHandler, M, MessageHandler, TransportStats
@@ -246,11 +251,16 @@ class ZenohTransport:
         *,
         max_pending: int = DEFAULT_MAX_PENDING,
         delivery: Callable[[str], Delivery] = delivery_of,
+        inline: bool = False,
     ) -> None:
         self.session = session
         self.stats = TransportStats()
         self._dispatch = Dispatcher(self.stats)
-        self._inbox = SampleInbox(loop, max_pending, self._dispatch)
+        self._loop = loop
+        self._inline = InlineInbox(max_pending, self._dispatch) if inline else None
+        self._inbox: SampleInbox | InlineInbox = self._inline or SampleInbox(
+            loop, max_pending, self._dispatch
+        )
         self._delivery = delivery
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._owned: list[_Declared] = []
@@ -267,13 +277,14 @@ class ZenohTransport:
         max_pending: int = DEFAULT_MAX_PENDING,
         delivery: Callable[[str], Delivery] = delivery_of,
         security: ClientSecurity = NO_CREDENTIALS,
+        inline: bool = False,
     ) -> ZenohTransport:
         """Connect to the router at `endpoint` (retrying up to `connect_timeout` seconds) as
         `security` says (a secured router refuses a session without valid credentials).
 
-        Deliveries go to `loop` (default: the running loop). Each key is published as
-        `delivery(key)` says (default `bus.qos.delivery_of`; a benchmark's baseline passes
-        another policy).
+        Deliveries go to `loop` (default: the running loop), or with `inline` to the
+        handlers on Zenoh's threads. Each key is published as `delivery(key)` says (default
+        `bus.qos.delivery_of`; a benchmark's baseline passes another policy).
         """
         if loop is None:
             loop = asyncio.get_running_loop()
@@ -282,11 +293,29 @@ class ZenohTransport:
             mode, connect=(endpoint,), connect_timeout=connect_timeout, security=security
         )
         session = open_session(config, f"cannot connect to the router at {endpoint}")
-        return cls(session, loop, max_pending=max_pending, delivery=delivery)
+        return cls(session, loop, max_pending=max_pending, delivery=delivery, inline=inline)
 
     @property
     def closed(self) -> bool:
         return self._closed
+
+    @property
+    def inline(self) -> bool:
+        """Whether handlers run on Zenoh's threads rather than on the loop."""
+        return self._inline is not None
+
+    def call_soon(self, callback: Callable[[], None]) -> object:
+        """From a handler: run `callback` once the deliveries of the current batch are done
+        (on the loop: the loop's `call_soon`)."""
+        if self._inline is not None:
+            self._inline.call_soon(callback)
+            return None
+        return self._loop.call_soon(callback)
+
+    def hold(self) -> AbstractContextManager[None]:
+        """A block of the process's own code during which no handler runs (inline: it waits
+        for the one running; on the loop, where nothing runs beside the caller, nothing)."""
+        return self._inline.hold() if self._inline is not None else nullcontext()
 
     def publish(self, key: str, message: Message) -> None:
         self.publish_raw(key, codec.encode(message))

@@ -119,12 +119,15 @@ async def _serve(
     for signum in (signal.SIGTERM, signal.SIGINT):
         loop.add_signal_handler(signum, stop.set)
     try:
+        # Handlers on Zenoh's threads (no loop hop: bus.inline), unless a fault plan's
+        # wrapper delivers delayed messages on the loop: then everything stays on the loop.
         transport = await asyncio.to_thread(
             ZenohTransport.open,
             args.router,
             loop=loop,
             connect_timeout=args.connect_timeout,
             security=security,
+            inline=hooks.wrap is None,
         )
     except TransportError as error:
         print(f"sim: {error}", file=sys.stderr)
@@ -140,14 +143,21 @@ async def _serve(
         talk = hooks.transport(transport, keys, timeline)
         noise = cast("NoiseModel | None", hooks.noise)
         process = SimulatorProcess(
-            talk, keys, FieldSimulator(profile=args.world, noise=noise), settings, timeline=timeline
+            talk,
+            keys,
+            FieldSimulator(profile=args.world, noise=noise),
+            settings,
+            timeline=timeline,
+            hold=transport.hold,
         )
-        process.open()
         ready = f"sim ready: match {keys.match}, clock {args.clock}, router {args.router}"
-        print(ready, flush=True)
+        with transport.hold():  # nothing is handled before the line is out
+            process.open()
+            print(ready, flush=True)
         await process.run(stop)
     finally:
-        transport.close()
+        with transport.hold():  # not under a handler's feet
+            transport.close()
     return 0
 
 

@@ -36,8 +36,10 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import logging
+import threading
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping
+from contextlib import AbstractContextManager, nullcontext
 from typing import Final, Literal
 
 from bus.acl import REFEREE_SENDER
@@ -92,7 +94,10 @@ class SimulatorProcess:
         *,
         wall_clock: Callable[[], float] | None = None,
         timeline: Timeline = _NO_TIMELINE,
+        hold: Callable[[], AbstractContextManager[None]] = nullcontext,
     ) -> None:
+        """`hold()` (a transport that runs handlers on its own threads: its `hold`) is a
+        block during which no handler runs: the loop's own work on the world is one."""
         self.transport = transport
         self.keys = keys
         self.core = core
@@ -100,7 +105,10 @@ class SimulatorProcess:
         self.timeline = timeline
         self.playing = False
         self.rejected: Counter[str] = Counter()
-        self._now = wall_clock or asyncio.get_running_loop().time
+        self._loop = asyncio.get_running_loop()
+        self._loop_thread = threading.get_ident()
+        self._hold = hold
+        self._now = wall_clock or self._loop.time
         self._presence = Presence()
         self._barrier = TickBarrier()
         self._pacer = WallPacer(settings.period)
@@ -123,12 +131,13 @@ class SimulatorProcess:
         if self._opened:
             return
         self._opened = True
-        self.transport.subscribe(self.keys.referee_control, self._on_control, TrialControl)
-        self.transport.subscribe(self.keys.cmd_all, self._on_command, MotorCommand)
-        self.transport.subscribe_liveliness(self.keys.alive_all(), self._on_liveliness)
-        if self.settings.autostart is not None:
-            self._reset(self.settings.autostart, self.settings.seed, trial=0)
-            self._start()
+        with self._hold():
+            self.transport.subscribe(self.keys.referee_control, self._on_control, TrialControl)
+            self.transport.subscribe(self.keys.cmd_all, self._on_command, MotorCommand)
+            self.transport.subscribe_liveliness(self.keys.alive_all(), self._on_liveliness)
+            if self.settings.autostart is not None:
+                self._reset(self.settings.autostart, self.settings.seed, trial=0)
+                self._start()
 
     async def run(self, stop: asyncio.Event) -> None:
         self.open()
@@ -147,33 +156,42 @@ class SimulatorProcess:
         await self._stop.wait()
         self._wake.set()
 
+    def _signal(self) -> None:
+        """Wake the loop's wait, from the loop or from a handler on another thread."""
+        if threading.get_ident() == self._loop_thread:
+            self._wake.set()
+        else:
+            self._loop.call_soon_threadsafe(self._wake.set)
+
     async def _idle(self) -> None:
-        self._publish_view(self._present_robots())
+        with self._hold():
+            self._publish_view(self._present_robots())
         await self._wait_until(lambda: False, self._now() + self.settings.period)
 
     async def _play_one_tick(self) -> None:
-        generation = self._generation
-        tick = self.core.tick
         lockstep = self.settings.clock == "lockstep"
-        expected = self._present_robots() if lockstep else frozenset()
-        self._barrier.open(tick, expected)
-        self._publish_view(self._present_robots() if not lockstep else expected)
+        with self._hold():
+            generation = self._generation
+            tick = self.core.tick
+            expected = self._present_robots() if lockstep else frozenset()
+            self._barrier.open(tick, expected)
+            self._publish_view(self._present_robots() if not lockstep else expected)
         if expected:
             await self._wait_until(
                 lambda: self._barrier.complete, self._now() + self.settings.step_timeout
             )
-            self._missed = tuple(sorted(self._barrier.waiting_for))
         else:
             await self._wait_until(lambda: False, self._pacer.deadline(self._now()))
-            self._missed = ()
-        if generation != self._generation or self._stop.is_set() or not self.playing:
-            return  # a reset, start or stop came in while waiting: this tick is void
-        self._publish_events(self.core.step(self._barrier.take()))
+        with self._hold():
+            self._missed = tuple(sorted(self._barrier.waiting_for)) if expected else ()
+            if generation != self._generation or self._stop.is_set() or not self.playing:
+                return  # a reset, start or stop came in while waiting: this tick is void
+            self._publish_events(self.core.step(self._barrier.take()))
 
     async def _wait_until(self, condition: Callable[[], bool], deadline: float) -> None:
         """Until `condition()`, a control change, stop, or the (wall) `deadline`."""
         generation = self._generation
-        while not condition() and generation == self._generation and not self._stop.is_set():
+        while not self._done_waiting(condition, generation):
             remaining = deadline - self._now()
             if remaining <= 0.0:
                 return
@@ -182,6 +200,10 @@ class SimulatorProcess:
                 await asyncio.wait_for(self._wake.wait(), remaining)
             except TimeoutError:
                 return
+
+    def _done_waiting(self, condition: Callable[[], bool], generation: int) -> bool:
+        with self._hold():
+            return condition() or generation != self._generation or self._stop.is_set()
 
     def _publish_view(self, waiting_for: frozenset[str]) -> None:
         core = self.core
@@ -236,7 +258,7 @@ class SimulatorProcess:
             self._reject("stale_command", f"{robot}'s command for tick {command.tick} is stale")
             return
         if self._barrier.complete:
-            self._wake.set()
+            self._signal()
 
     def _on_liveliness(self, key: str, alive: bool) -> None:
         try:
@@ -247,7 +269,7 @@ class SimulatorProcess:
         if self._presence.change(token.robot, token.incarnation, alive) and not alive:
             self._barrier.leave(token.robot)
             log.info("%s left", token.robot)
-            self._wake.set()
+            self._signal()
 
     def _on_control(self, key: str, control: TrialControl) -> None:
         if control.sender != REFEREE_SENDER:
@@ -320,7 +342,7 @@ class SimulatorProcess:
 
     def _changed(self) -> None:
         self._generation += 1
-        self._wake.set()
+        self._signal()
 
     def _publish_event(self, kind: SimEventKind) -> None:
         core = self.core
