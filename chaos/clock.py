@@ -3,12 +3,17 @@
 Fault windows are in simulated seconds of a trial and name trials by their number in the
 run, so whoever applies a fault asks a `TrialClock`. Over the bus, `BusTrialClock` follows
 the simulator's status (trial, time, tick) and the referee's resets (trial → number); the
-in-process runner and tests use `FixedClock`.
+in-process runner and tests use `FixedClock`. Message delays are simulated seconds too:
+`MatchLater` holds a message until the process's clock has moved on that far.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import asyncio
+import heapq
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Protocol
 
 from bus.keys import MatchKeys
@@ -54,6 +59,7 @@ class BusTrialClock:
     def __init__(self, inner: Transport, keys: MatchKeys, *, robot: str | None = None) -> None:
         self._numbers: dict[int, int] = {}
         self._latest: SimStatus | Percept | None = None
+        self.listeners: list[Callable[[TrialMoment], None]] = []
         self._subs: list[Subscription] = [
             inner.subscribe(keys.referee_control, self._on_control, TrialControl),
             inner.subscribe(keys.sim_status, self._on_moment, SimStatus)
@@ -81,3 +87,57 @@ class BusTrialClock:
 
     def _on_moment(self, _key: str, moment: SimStatus | Percept) -> None:
         self._latest = moment
+        now = self.now()
+        if now is not None:
+            for listener in list(self.listeners):
+                listener(now)
+
+
+@dataclass(order=True)
+class _Pending:
+    trial: int
+    due: float
+    order: int
+    callback: Callable[[], None] = field(compare=False)
+    handle: asyncio.TimerHandle | None = field(default=None, compare=False)
+    done: bool = field(default=False, compare=False)
+
+
+class MatchLater:
+    """Later on the match's simulated clock: a plan's delays are seconds of the match, and
+    in lockstep the world runs many times faster than the wall (0.1 s of wall time would be
+    seconds of play). The moments come from `clock` (the process's percepts or the
+    simulator's status); a new trial releases everything held. A world that stands still
+    (paused, between trials) must not hold a message for ever, so once the same seconds of
+    wall time have passed it goes anyway."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop, clock: BusTrialClock) -> None:
+        self._loop = loop
+        self._clock = clock
+        self._held: list[_Pending] = []
+        self._order = itertools.count()
+        clock.listeners.append(self._advance)
+
+    def call_later(self, seconds: float, callback: Callable[[], None]) -> object:
+        moment = self._clock.now()
+        if moment is None:
+            return self._loop.call_later(seconds, callback)
+        pending = _Pending(moment.trial, moment.time + seconds, next(self._order), callback)
+        pending.handle = self._loop.call_later(seconds, lambda: self._fire(pending))
+        heapq.heappush(self._held, pending)
+        return pending
+
+    def _advance(self, moment: TrialMoment) -> None:
+        # Simulated times are sums of steps: allow for their rounding.
+        while self._held and (
+            self._held[0].trial != moment.trial or self._held[0].due <= moment.time + 1e-6
+        ):
+            self._fire(heapq.heappop(self._held))
+
+    def _fire(self, pending: _Pending) -> None:
+        if pending.done:
+            return
+        pending.done = True
+        if pending.handle is not None:
+            pending.handle.cancel()
+        pending.callback()

@@ -3,10 +3,10 @@
 `cbrsoccer sim|robot|referee --chaos PLAN` builds these for the process it starts: the
 service's transport is wrapped in a `chaos.faulty.FaultyTransport` (the plan's message
 faults and message-layer partitions, this process as the receiver, its own seeded fates,
-delays on the loop's wall clock) and the simulator's percepts go through the plan's
-`chaos.noise.PlanNoise`. Windows follow the trial: the wrapper's clock listens on the
-service's own (inner) transport to the referee's resets and the simulator's status — a
-robot follows its own percepts instead, which is what it acts on.
+delays in the match's simulated seconds, `chaos.clock.MatchLater`) and the simulator's
+percepts go through the plan's `chaos.noise.PlanNoise`. Windows follow the trial: the
+wrapper's clock listens on the service's own (inner) transport to the referee's resets and
+the simulator's status — a robot follows its own percepts instead, which is what it acts on.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from bus.hooks import ServiceHooks
 from bus.keys import MatchKeys
 from bus.timeline import Timeline
 from bus.transport import Transport
-from chaos.clock import BusTrialClock, TrialClock, TrialMoment
-from chaos.faulty import AsyncioLater, FaultyTransport, rng_for
+from chaos.clock import BusTrialClock, MatchLater, TrialClock, TrialMoment
+from chaos.faulty import FaultyTransport, rng_for
 from chaos.noise import PlanNoise
 from chaos.plan import FaultPlan, load_plan
 from chaos.targets import SIM, is_robot
@@ -43,7 +43,7 @@ def chaos_hooks(plan: FaultPlan | str, process: str, incarnation: str = "") -> S
 
     def wrap(inner: Transport, keys: MatchKeys, timeline: Timeline) -> Transport:
         robot = process if is_robot(process) else None
-        clock.source = BusTrialClock(inner, keys, robot=robot)
+        source = clock.source = BusTrialClock(inner, keys, robot=robot)
         if noise is not None:
             noise.timeline = timeline
         if not fault_plan.message_faults and not fault_plan.message_partitions:
@@ -53,7 +53,7 @@ def chaos_hooks(plan: FaultPlan | str, process: str, incarnation: str = "") -> S
             fault_plan,
             process,
             rng=rng_for(fault_plan, process, incarnation),
-            later=AsyncioLater(asyncio.get_running_loop()),
+            later=MatchLater(asyncio.get_running_loop(), source),
             clock=clock,
             timeline=timeline,
             incarnation=incarnation,

@@ -20,6 +20,7 @@ from bus.messages import (
     TrialControl,
 )
 from bus.timeline import ListTimeline, TimelineEntry
+from chaos.clock import MatchLater
 from chaos.faulty import (
     AsyncioLater,
     BusTrialClock,
@@ -481,3 +482,36 @@ async def test_asyncio_later_runs_the_callback_on_the_loop() -> None:
     done = asyncio.Event()
     AsyncioLater(asyncio.get_running_loop()).call_later(0.001, done.set)
     await asyncio.wait_for(done.wait(), 2.0)
+
+
+def status(trial: int, tick: int) -> SimStatus:
+    return SimStatus("field_sim", tick / 10, tick=tick, trial=trial, playing=True, clock="lockstep")
+
+
+@pytest.mark.timeout(10)
+async def test_match_later_holds_a_message_for_simulated_seconds_not_wall_ones() -> None:
+    """In lockstep the world runs far ahead of the wall: a 0.1 s delay is one tick of play,
+    released when the clock reaches it; a new trial releases what is held; a world that
+    stands still lets it go after the same wall time."""
+    bus = MemoryBus()
+    sim = bus.transport("sim")
+    clock = BusTrialClock(bus.transport("robot"), K)
+    later = MatchLater(asyncio.get_running_loop(), clock)
+    fired: list[str] = []
+    sim.publish(K.sim_status, status(1, 10))
+    await settle()
+    later.call_later(0.15, lambda: fired.append("a"))
+    later.call_later(0.1, lambda: fired.append("b"))
+    sim.publish(K.sim_status, status(1, 11))
+    await settle()
+    assert fired == ["b"]
+    later.call_later(30.0, lambda: fired.append("c"))
+    sim.publish(K.sim_status, status(1, 12))
+    await settle()
+    assert fired == ["b", "a"]
+    sim.publish(K.sim_status, status(2, 0))
+    await settle()
+    assert fired == ["b", "a", "c"]
+    done = asyncio.Event()
+    later.call_later(0.05, done.set)  # the world stands still at trial 2, tick 0
+    await asyncio.wait_for(done.wait(), 5.0)
