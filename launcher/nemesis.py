@@ -25,7 +25,8 @@ from collections.abc import Awaitable, Callable, Mapping, Sequence
 from typing import Any
 
 from bus.credentials import NO_CREDENTIALS, ClientSecurity
-from bus.keys import MatchKeys
+from bus.errors import KeyExprError
+from bus.keys import MatchKeys, parse_alive
 from bus.messages import SimStatus, TrialControl
 from bus.timeline import EntryKind, TimelineEntry
 from bus.transport import Transport
@@ -43,6 +44,11 @@ Window = LinkFault | PartitionFault
 def needs_proxies(plan: FaultPlan) -> bool:
     """Link faults and link-layer partitions need a proxy in front of every service."""
     return bool(plan.link_faults or plan.link_partitions)
+
+
+WindowKey = tuple[int, int] | tuple[int, int, str]
+# Wall seconds after which a reset whose robot's token the router never dropped is over.
+RESET_SETTLES = 2.0
 
 
 class Nemesis:
@@ -67,7 +73,8 @@ class Nemesis:
         self._wall = wall_clock
         self._numbers: dict[int, int] = {}
         self._done: set[tuple[int, int]] = set()  # (fault index, wire trial) applied
-        self._open: dict[tuple[int, int], frozenset[str]] = {}  # windows open: their targets
+        # Windows open, their targets: (fault, trial) (a reset's also names its robot).
+        self._open: dict[WindowKey, frozenset[str]] = {}
         self._trial: int | None = None
         self._timers: list[asyncio.TimerHandle] = []
         self._tasks: set[asyncio.Task[Any]] = set()
@@ -75,6 +82,9 @@ class Nemesis:
         self._transport: Transport | None = None
         self._moment: tuple[int | None, int, float, int] | None = None
         self._pauses: dict[int, tuple[Child, ProcessFault]] = {}  # pid → the pause holding it
+        # Robots whose link was reset, until their session is back: (fault, window key,
+        # whether the router has dropped their token yet).
+        self._resets: dict[str, tuple[LinkFault, WindowKey, bool]] = {}
 
     async def open(
         self, router: str, match: str, *, security: ClientSecurity = NO_CREDENTIALS
@@ -91,6 +101,7 @@ class Nemesis:
         self._transport = transport
         transport.subscribe(keys.referee_control, self._on_control, TrialControl)
         transport.subscribe(keys.sim_status, self._on_status, SimStatus)
+        transport.subscribe_liveliness(keys.alive_all(), self._on_alive, history=False)
 
     def observe(self, entry: TimelineEntry) -> None:
         """Every timeline entry the launcher collects (the robots' say who holds which role)."""
@@ -213,7 +224,7 @@ class Nemesis:
                 if key not in self._done and fault.window.active(number, status.time):
                     self._done.add(key)
                     for name in self._link_targets(fault, number):
-                        self._reset(fault, name)
+                        self._reset(fault, name, key)
                 continue
             active = fault.window.active(number, status.time)
             if active and key not in self._open and key not in self._done:
@@ -247,7 +258,7 @@ class Nemesis:
         self._window_entry(fault, "begin", sorted(targets))
         self._counts[fault.effect] += 1
 
-    def _end(self, fault: Window, key: tuple[int, int]) -> None:
+    def _end(self, fault: Window, key: WindowKey) -> None:
         for name in self._open.pop(key):
             self._proxy(name, lambda p: p.heal())
         self._window_entry(fault, "end", [])
@@ -258,16 +269,41 @@ class Nemesis:
         for key in list(self._open):
             self._end(faults[key[0]], key)
 
-    def _reset(self, fault: LinkFault, name: str) -> None:
+    def _reset(self, fault: LinkFault, name: str, key: tuple[int, int]) -> None:
+        """Reset `name`'s link. The router drops its session, and until the session is back
+        the team cannot hear it: a partition, recorded as a window from the reset to the
+        return of its token (or, if the router never dropped it, `RESET_SETTLES` later)."""
         self._proxy(name, lambda p: p.reset())
         self._counts["reset"] += 1
-        self._record(
-            self._entry(
-                "fault",
-                NEMESIS,
-                data={"fault": "reset", "plan_fault": fault.index, "target": name},
-            )
-        )
+        window = (key[0], key[1], name)
+        self._open[window] = frozenset()  # nothing to heal: the session comes back by itself
+        self._resets[name] = (fault, window, False)
+        self._window_entry(fault, "begin", [name])
+
+        def settled() -> None:
+            held = self._resets.get(name)
+            if held is not None and held[1] == window and not held[2]:
+                self._reset_over(name)
+
+        self._later(RESET_SETTLES, settled)
+
+    def _on_alive(self, key: str, alive: bool) -> None:
+        try:
+            robot = parse_alive(key).robot
+        except KeyExprError:
+            return
+        held = self._resets.get(robot)
+        if held is None:
+            return
+        if not alive:
+            self._resets[robot] = (held[0], held[1], True)
+        elif held[2]:
+            self._reset_over(robot)
+
+    def _reset_over(self, name: str) -> None:
+        fault, window, _ = self._resets.pop(name)
+        if window in self._open:
+            self._end(fault, window)
 
     def _window_entry(self, fault: Window, phase: str, targets: list[str]) -> None:
         kind = fault.kind if isinstance(fault, PartitionFault) else fault.effect

@@ -267,6 +267,28 @@ def test_a_pause_ends_with_its_trial_and_a_rerun_judges_only_its_own_trials(
     assert (again["trials"], durability["verdict"]) == (3, "valid")
 
 
+@pytest.mark.integration
+@pytest.mark.timeout(180)
+def test_a_reset_link_is_a_window_until_the_robot_is_back_over_real_processes(
+    tmp_path: Path,
+) -> None:
+    """The router drops the session of a robot whose link is reset; until its token is back
+    (Zenoh reconnects in milliseconds) the team cannot hear it, and that is the window."""
+    status, [report] = _chaos(tmp_path, "link-flaps", "--scenario", "1", timeout=170)
+    assert (status, report["verdict"]) == (0, "valid")
+    count = report["faults"]["reset"]  # type: ignore[index]
+    assert count >= 1  # at 3, 6 and 9 s, as far as the trial lasts
+    with Store.open(tmp_path / "chaos.db", readonly=True) as store:
+        run = store.run_named("link-flaps-cbr-1-1")
+        resets = [
+            (e.data["phase"], e.wall) for e in store.timeline(run)
+            if e.kind == "fault" and e.data["fault"] == "reset"
+        ]  # fmt: skip
+    assert [phase for phase, _ in resets] == ["begin", "end"] * count
+    lasted = [end - begin for (_, begin), (_, end) in zip(resets[::2], resets[1::2], strict=True)]
+    assert all(0.0 < seconds < 2.0 for seconds in lasted), lasted
+
+
 def test_a_duplicated_case_broadcast_is_one_case_used() -> None:
     trial = play("duplicate-20").trial
     sent = {
