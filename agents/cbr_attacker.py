@@ -229,13 +229,15 @@ class CBRAttacker:
         present = self.mates.present(now)
         beliefs = self.mates.teammates(now)
         self._fall_back_if_alone_above(beliefs, now)
-        # First what teammates missed of what we sent before this tick, then this tick.
-        protocol.resend(beliefs)
         held = any(b.has_ball for b in beliefs)
         if self._just_woke(now) and protocol.reuse is not None:
             # What it holds of its teammates is as old as its stop: not a proof they left.
             present = present | set(protocol.reuse.roles)
         protocol.check(view, self._ball_sigma, present, held)
+        # What teammates missed of what we sent before this tick (nothing of an epoch just
+        # aborted: a case re-sent in the tick of its abort is a coordinator acting), then
+        # this tick.
+        protocol.resend(beliefs)
         if protocol.state == "INITIAL":
             self._elect_if_selector(view, present, beliefs)
             self._retrieve_if_coordinator(view, beliefs)

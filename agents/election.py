@@ -35,9 +35,12 @@ ELECTION_ROUND = 1.0
 RETRIEVAL_WINDOW = ELECTION_ROUND - 0.2
 # No robot elects while a teammate whose token is up has been silent for less than this
 # (though a case that needs it aborts after 0.5 s): a lossy radio silences a teammate for
-# 0.5 s far more often than for 1 s (5 lost beliefs in a row against 10: 3 % against 0.1 %
-# of the ticks at 50 % loss), and an epoch started without it makes two coordinators.
-TAKEOVER_SILENCE = 1.0
+# 0.5 s far more often than for 2 s (5 lost beliefs in a row against 20: 3 % against 1e-6
+# of the ticks at 50 % loss; with 1 s, 10 in a row, 2 of 1000 drop-50 trials had two
+# coordinators), and an epoch started without it makes two coordinators. A teammate that
+# dies or hangs loses its token within the 1 s lease, so this costs only a message-layer
+# partition a second more of default play.
+TAKEOVER_SILENCE = 2.0
 
 
 class Election:

@@ -16,7 +16,7 @@ from typing import Any
 import pytest
 
 from agents.cbr_attacker import CBRAttacker
-from agents.election import ELECTION_ROUND
+from agents.election import ELECTION_ROUND, TAKEOVER_SILENCE
 from agents.repair import CONFIRM_WITHIN
 from bus.membership import make_incarnation
 from bus.messages import (
@@ -316,9 +316,10 @@ def test_a_message_layer_partition_aborts_the_case_and_the_heal_converges() -> N
         ("attack-1", "attack-2 left the team"),
         ("attack-2", "attack-1 left the team"),
     ]
-    for _ in range(5):
+    # attack-2 takes over the selector's part after TAKEOVER_SILENCE: each side elects alone.
+    for _ in range(round(TAKEOVER_SILENCE / 0.1) - 5):
         team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
-    assert a.election.fence != b.election.fence  # each side elected alone
+    assert a.election.fence != b.election.fence
     team.cut.clear()
     ticks = 0
     while not (a.election.fence == b.election.fence and a.reuse and b.reuse) and ticks < 50:
@@ -331,10 +332,10 @@ def test_a_message_layer_partition_aborts_the_case_and_the_heal_converges() -> N
     assert (a.reuse.fence, a.reuse.case.id) == (b.reuse.fence, b.reuse.case.id)
 
 
-def test_a_briefly_silent_selector_is_not_replaced_before_a_second_of_silence() -> None:
-    """Lost beliefs silence the selector for 0.5 s far more often than for 1 s: attack-2
+def test_a_briefly_silent_selector_is_not_replaced_before_two_seconds_of_silence() -> None:
+    """Lost beliefs silence the selector for 0.5 s far more often than for 2 s: attack-2
     aborts the case that needs it at once, but takes over the selector's part (a second
-    selector, a second coordinator) only after a second, while attack-1's token stays."""
+    selector, a second coordinator) only after two seconds, while attack-1's token stays."""
     team = Team.of()
     poses = {"attack-1": FAR, "attack-2": RECEIVER_SPOT}
     team.begin(poses, (0.0, 0.0), opponents=[DEFENDER])
@@ -346,8 +347,8 @@ def test_a_briefly_silent_selector_is_not_replaced_before_a_second_of_silence() 
         team.step({"attack-2": RECEIVER_SPOT}, (0.0, 0.0), opponents=[DEFENDER])
         elected_by_b = [team.tick for m in team.sent(CoordinatorElected) if m.sender == "attack-2"]
     assert b.aborts == ["attack-1 left the team"]
-    # Silent from the cut's belief on: gone after 0.5 s, replaced after 1 s.
-    assert elected_by_b[0] - cut_at == 11
+    # Silent from the cut's belief on: gone after 0.5 s, replaced after 2 s.
+    assert elected_by_b[0] - cut_at == 21
 
 
 def test_the_selector_does_not_elect_again_while_the_case_is_being_repaired() -> None:
