@@ -149,6 +149,7 @@ async def _serve(
             settings,
             timeline=timeline,
             hold=transport.hold,
+            call_soon=transport.call_soon,
         )
         ready = f"sim ready: match {keys.match}, clock {args.clock}, router {args.router}"
         with transport.hold():  # nothing is handled before the line is out

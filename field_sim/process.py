@@ -95,9 +95,13 @@ class SimulatorProcess:
         wall_clock: Callable[[], float] | None = None,
         timeline: Timeline = _NO_TIMELINE,
         hold: Callable[[], AbstractContextManager[None]] = nullcontext,
+        call_soon: Callable[[Callable[[], None]], object] | None = None,
     ) -> None:
-        """`hold()` (a transport that runs handlers on its own threads: its `hold`) is a
-        block during which no handler runs: the loop's own work on the world is one."""
+        """`hold()` is a block during which no handler runs. With `call_soon(callback)`
+        (run `callback` once the deliveries under way are done) the handler of a tick's
+        last command steps it, and the loop only minds the timeouts: a transport that runs
+        handlers on its own threads gives its `hold` and `call_soon`. Without, the loop
+        steps each tick."""
         self.transport = transport
         self.keys = keys
         self.core = core
@@ -108,6 +112,10 @@ class SimulatorProcess:
         self._loop = asyncio.get_running_loop()
         self._loop_thread = threading.get_ident()
         self._hold = hold
+        self._call_soon = call_soon
+        # The lockstep tick whose percepts are out and whose commands are awaited, if any.
+        self._tick: _OpenTick | None = None
+        self._closing = False  # a handler asked to step the complete tick after its batch
         self._now = wall_clock or self._loop.time
         self._presence = Presence()
         self._barrier = TickBarrier()
@@ -145,10 +153,12 @@ class SimulatorProcess:
         watcher = asyncio.ensure_future(self._wake_on_stop())
         try:
             while not stop.is_set():
-                if self.playing:
-                    await self._play_one_tick()
-                else:
+                if not self.playing:
                     await self._idle()
+                elif self.settings.clock == "lockstep":
+                    await self._watch_lockstep()
+                else:
+                    await self._play_one_tick()
         finally:
             watcher.cancel()
 
@@ -165,32 +175,87 @@ class SimulatorProcess:
 
     async def _idle(self) -> None:
         with self._hold():
+            generation = self._generation
             self._publish_view(self._present_robots())
-        await self._wait_until(lambda: False, self._now() + self.settings.period)
+        await self._wait_until(lambda: False, self._now() + self.settings.period, generation)
+
+    async def _watch_lockstep(self) -> None:
+        """Keep the lockstep ticks going. With `call_soon`, the handler of the last command
+        steps a complete tick and opens the next (`_tick_done`), so the loop wakes only when
+        a tick's step timeout passes, a control changes things, or nobody is there to wait
+        for; without, the loop is woken to step each complete tick."""
+        with self._hold():
+            tick = self._tick
+            if tick is None and self._open_tick():
+                tick = self._tick
+        if tick is None:
+            await self._play_one_tick()  # nobody present: this tick follows the wall clock
+            return
+        await self._wait_until(
+            lambda: self._tick is not tick or self._barrier.complete,
+            tick.deadline,
+            tick.generation,
+        )
+        with self._hold():
+            self._end_tick(tick)
+
+    def _open_tick(self) -> bool:
+        """Publish the current tick and wait for every present robot; False if none is."""
+        expected = self._present_robots()
+        if not expected:
+            return False
+        self._barrier.open(self.core.tick, expected)
+        self._tick = _OpenTick(self._generation, self._now() + self.settings.step_timeout)
+        self._publish_view(expected)
+        return True
+
+    def _tick_done(self) -> None:
+        """Every robot answered the open tick: step it once the batch being handled is in
+        (a reset, start or stop that came with it voids it first, as on the loop)."""
+        if self._call_soon is None:
+            self._signal()
+        elif self._tick is not None and not self._closing:
+            self._closing = True
+            self._call_soon(self._step_complete_tick)
+
+    def _step_complete_tick(self) -> None:
+        self._closing = False
+        tick = self._tick
+        if tick is not None and self._barrier.complete:
+            self._end_tick(tick)
+
+    def _end_tick(self, tick: _OpenTick) -> None:
+        """The open tick `tick` ends (every answer in, its timeout, or a control): it is
+        stepped unless a reset, start or stop overtook it; then the next one opens."""
+        if self._tick is not tick:
+            return  # ended already
+        self._tick = None
+        self._missed = tuple(sorted(self._barrier.waiting_for))
+        if tick.generation != self._generation or self._stop.is_set() or not self.playing:
+            return  # a reset, start or stop came in while waiting: this tick is void
+        self._publish_events(self.core.step(self._barrier.take()))
+        if not self._open_tick():
+            self._signal()  # nobody left to wait for: the loop paces the next tick
 
     async def _play_one_tick(self) -> None:
-        lockstep = self.settings.clock == "lockstep"
+        """One tick on the wall clock: realtime, or lockstep with nobody to wait for."""
+        realtime = self.settings.clock == "realtime"
         with self._hold():
             generation = self._generation
-            tick = self.core.tick
-            expected = self._present_robots() if lockstep else frozenset()
-            self._barrier.open(tick, expected)
-            self._publish_view(self._present_robots() if not lockstep else expected)
-        if expected:
-            await self._wait_until(
-                lambda: self._barrier.complete, self._now() + self.settings.step_timeout
-            )
-        else:
-            await self._wait_until(lambda: False, self._pacer.deadline(self._now()))
+            self._barrier.open(self.core.tick, frozenset())
+            self._publish_view(self._present_robots() if realtime else frozenset())
+        await self._wait_until(lambda: False, self._pacer.deadline(self._now()), generation)
         with self._hold():
-            self._missed = tuple(sorted(self._barrier.waiting_for)) if expected else ()
+            self._missed = ()
             if generation != self._generation or self._stop.is_set() or not self.playing:
                 return  # a reset, start or stop came in while waiting: this tick is void
             self._publish_events(self.core.step(self._barrier.take()))
 
-    async def _wait_until(self, condition: Callable[[], bool], deadline: float) -> None:
-        """Until `condition()`, a control change, stop, or the (wall) `deadline`."""
-        generation = self._generation
+    async def _wait_until(
+        self, condition: Callable[[], bool], deadline: float, generation: int
+    ) -> None:
+        """Until `condition()`, a control change since `generation`, stop, or the (wall)
+        `deadline`."""
         while not self._done_waiting(condition, generation):
             remaining = deadline - self._now()
             if remaining <= 0.0:
@@ -258,7 +323,7 @@ class SimulatorProcess:
             self._reject("stale_command", f"{robot}'s command for tick {command.tick} is stale")
             return
         if self._barrier.complete:
-            self._signal()
+            self._tick_done()
 
     def _on_liveliness(self, key: str, alive: bool) -> None:
         try:
@@ -269,7 +334,8 @@ class SimulatorProcess:
         if self._presence.change(token.robot, token.incarnation, alive) and not alive:
             self._barrier.leave(token.robot)
             log.info("%s left", token.robot)
-            self._signal()
+            if self._barrier.complete:
+                self._tick_done()
 
     def _on_control(self, key: str, control: TrialControl) -> None:
         if control.sender != REFEREE_SENDER:
@@ -378,3 +444,12 @@ class SimulatorProcess:
         if reason not in self._logged:
             self._logged.add(reason)
             log.warning("dropped %s (further ones are only counted)", detail)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _OpenTick:
+    """A lockstep tick waiting for its commands: the controls' generation it was opened
+    in, and the wall time its step timeout runs out."""
+
+    generation: int
+    deadline: float
