@@ -10,7 +10,9 @@ raises `DecodeError` with a one-line reason that names the class and the field p
 [0, 2147483647]`.
 
 The validators are compiled once per class from its type hints, so decoding costs a dict
-walk and a few type checks. The registry of types is built from the subclasses of
+walk and a few type checks. A message is first checked without naming field paths (`FAST`:
+building a path string per field cost as much as the checks); only one that fails is checked
+again, with the paths, for its error message. The registry of types is built from the subclasses of
 `Message`, so a message class added to `bus.messages` is on the wire without more code.
 """
 
@@ -21,7 +23,7 @@ import math
 import types
 import typing
 from collections.abc import Callable, Mapping
-from typing import Annotated, Any, Literal, get_args, get_origin, get_type_hints
+from typing import Annotated, Any, Final, Literal, get_args, get_origin, get_type_hints
 
 import msgpack
 
@@ -30,6 +32,9 @@ from bus.messages import SCHEMA_VERSION, Bound, Message
 
 # (wire value, field path) -> python value; raises DecodeError.
 _Validator = Callable[[Any, str], Any]
+# The path of a first check, which builds none: a message that fails it is checked again
+# with its real paths (compared by identity: no real path is this object).
+FAST: Final = "<unnamed>"
 # python value -> msgpack-ready value.
 _Encoder = Callable[[Any], Any]
 
@@ -133,6 +138,8 @@ def _variadic_tuple(hint: Any, item: _Validator) -> _Validator:
     def validate(value: Any, path: str) -> Any:
         if type(value) is not tuple:
             raise _wrong(path, hint, value)
+        if path is FAST:
+            return tuple([item(element, FAST) for element in value])
         return tuple([item(element, f"{path}[{index}]") for index, element in enumerate(value)])
 
     return validate
@@ -146,6 +153,8 @@ def _fixed_tuple(hint: Any, items: tuple[_Validator, ...]) -> _Validator:
             raise _wrong(path, hint, value)
         if len(value) != size:
             raise DecodeError("bad_value", f"{path}: expected {size} items, got {len(value)}")
+        if path is FAST:
+            return tuple([check(item, FAST) for check, item in zip(items, value, strict=True)])
         return tuple([items[i](element, f"{path}[{i}]") for i, element in enumerate(value)])
 
     return validate
@@ -159,7 +168,7 @@ def _str_dict(hint: Any, item: _Validator) -> _Validator:
         for key, element in value.items():
             if type(key) is not str:
                 raise DecodeError("wrong_type", f"{path}: key {key!r} is not a string")
-            out[key] = item(element, f"{path}[{key!r}]")
+            out[key] = item(element, FAST if path is FAST else f"{path}[{key!r}]")
         return out
 
     return validate
@@ -205,7 +214,7 @@ def _build(
         check = checks.get(name)
         if check is None:
             raise DecodeError("unknown_field", f"{path}: unknown field {name!r}")
-        kwargs[name] = check(raw, f"{path}.{name}")
+        kwargs[name] = check(raw, FAST if path is FAST else f"{path}.{name}")
     for name in required:
         if name not in kwargs:
             raise DecodeError("missing_field", f"{path}: missing field {name!r}")
@@ -422,9 +431,12 @@ def _decode(data: bytes | bytearray | memoryview) -> Message:
         codec = _BY_TYPE.get(kind) if type(kind) is str else None
         if codec is None:
             raise DecodeError("unknown_type", f"unknown message type {kind!r}")
-    message: Message = _build(
-        codec.cls, codec.checks, codec.required, body, codec.cls.__name__, _ENVELOPE
-    )
+    try:
+        message: Message = _build(codec.cls, codec.checks, codec.required, body, FAST, _ENVELOPE)
+    except DecodeError:
+        # Again with the field paths, which raises the same error, named.
+        _build(codec.cls, codec.checks, codec.required, body, codec.cls.__name__, _ENVELOPE)
+        raise
     return message
 
 
