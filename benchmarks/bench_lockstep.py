@@ -105,7 +105,7 @@ def main(out_dir: Path) -> dict[str, Any]:
 
 async def _measure(services: Services, router: Router, logs: Path) -> dict[str, Any]:
     keys = MatchKeys(MATCH)
-    client = ZenohTransport.open(router.endpoint, security=router.client(REFEREE))
+    client = ZenohTransport.open(router.endpoint, security=router.client(REFEREE), inline=True)
     try:
         rtt = (
             await _round_trips(services, client, keys, router.endpoint)
@@ -159,7 +159,10 @@ async def _round_trips(
     )
     # The echo is there once its token is: it declared its subscriber first.
     ready: asyncio.Queue[bool] = asyncio.Queue()
-    client.subscribe_liveliness(keys.alive_all("bench"), lambda key, alive: ready.put_nowait(alive))
+    client.subscribe_liveliness(
+        keys.alive_all("bench"),
+        lambda key, alive: loop.call_soon_threadsafe(ready.put_nowait, alive),
+    )
     assert await asyncio.wait_for(ready.get(), WAIT)
     samples = []
     payload = bytes(64)
@@ -175,31 +178,39 @@ async def _round_trips(
 
 
 class _Trials:
-    """The bench as the referee: reset to the scenario, start, and time ticks by status."""
+    """The bench as the referee: reset to the scenario, start, and time ticks by status.
+
+    The statuses are read on Zenoh's thread (an inline transport) and the loop is woken only
+    when one it waits for comes: the bench's own cost stays off the simulator's cores."""
 
     def __init__(self, client: ZenohTransport, keys: MatchKeys) -> None:
+        assert client.inline
         self.client = client
         self.keys = keys
         self.trial = 0
         self.missed = 0
         self.scenario = load_scenario(SCENARIO)
-        self.statuses: asyncio.Queue[tuple[float, SimStatus]] = asyncio.Queue()
-        loop = asyncio.get_running_loop()
-        client.subscribe(
-            keys.sim_status, lambda key, s: self.statuses.put_nowait((loop.time(), s)), SimStatus
-        )
+        self._loop = asyncio.get_running_loop()
+        self._want: tuple[Callable[[SimStatus], bool], asyncio.Future[_Stamped]] | None = None
+        client.subscribe(keys.sim_status, self._on_status, SimStatus)
 
-    async def status(self) -> tuple[float, SimStatus]:
-        return await asyncio.wait_for(self.statuses.get(), WAIT)
+    def _on_status(self, _key: str, status: SimStatus) -> None:
+        at = time.monotonic()
+        if status.trial == self.trial and status.playing:
+            self.missed += len(status.missed)
+        want = self._want
+        if want is not None and want[0](status):
+            self._want = None
+            self._loop.call_soon_threadsafe(_settle, want[1], (at, status))
 
-    async def until(self, done: Callable[[SimStatus], bool], what: str) -> tuple[float, SimStatus]:
-        """The first status from now on for which `done`; RuntimeError after WAIT seconds."""
-        deadline = time.monotonic() + WAIT
-        while time.monotonic() < deadline:
-            at, status = await self.status()
-            if done(status):
-                return at, status
-        raise RuntimeError(f"no simulator status {what} in {WAIT:.0f} s")
+    async def until(self, done: Callable[[SimStatus], bool], what: str) -> _Stamped:
+        """The first status from now on for which `done` (and when it came, monotonic)."""
+        future: asyncio.Future[_Stamped] = self._loop.create_future()
+        self._want = (done, future)
+        try:
+            return await asyncio.wait_for(future, WAIT)
+        except TimeoutError:
+            raise RuntimeError(f"no simulator status {what} in {WAIT:.0f} s") from None
 
     def control(self, command: Literal["reset", "start", "stop"], seed: int = 0) -> None:
         reset = command == "reset"
@@ -229,13 +240,20 @@ class _Trials:
         started, first = await self.until(
             lambda s: s.trial == trial and s.playing, f"of trial {trial} playing"
         )
-        while True:
-            at, status = await self.status()
-            self.missed += len(status.missed)
-            if status.tick >= first.tick + TICKS_PER_RUN:
-                break
+        end = first.tick + TICKS_PER_RUN
+        at, status = await self.until(
+            lambda s: s.trial == trial and s.tick >= end, f"of trial {trial} at tick {end}"
+        )
         self.control("stop")
         return (status.tick - first.tick) / (at - started)
+
+
+_Stamped = tuple[float, SimStatus]
+
+
+def _settle(future: asyncio.Future[_Stamped], value: _Stamped) -> None:
+    if not future.done():
+        future.set_result(value)
 
 
 async def _lockstep(
