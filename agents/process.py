@@ -119,10 +119,17 @@ async def serve(
     `cases` is the digest of a CBR attacker's case base, which its line-up token states.
     """
     loop = asyncio.get_running_loop()
-    # The brain runs on Zenoh's threads (no loop hop: bus.inline), unless a fault plan's
-    # wrapper delivers delayed messages on the loop: then everything stays on the loop.
+    # The brain runs on Zenoh's threads (no loop hop: bus.inline) and the robot does not hear
+    # its own belief and coordination messages (it ignores them), unless a fault plan's
+    # wrapper is there (it delivers delayed messages on the loop, and its faults may fall on
+    # those): then all is as on the loop.
+    plain = hooks.wrap is None
     transport = ZenohTransport.open(
-        router, connect_timeout=connect_timeout, security=security, inline=hooks.wrap is None
+        router,
+        connect_timeout=connect_timeout,
+        security=security,
+        inline=plain,
+        loopback=not plain,
     )
     # Only now: until there is a session to close, the default SIGTERM (die) is right, and
     # a robot still waiting for its router must not hold off the signal for the timeout.

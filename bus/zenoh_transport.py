@@ -160,13 +160,17 @@ def open_session(config: zenoh.Config, what: str) -> zenoh.Session:
         raise TransportError(f"{what}: {zenoh_reason(error)}") from None
 
 
-def declare_publisher(session: zenoh.Session, key: str, delivery: Delivery) -> zenoh.Publisher:
-    """A publisher on `key` that sends as `delivery` says."""
+def declare_publisher(
+    session: zenoh.Session, key: str, delivery: Delivery, *, loopback: bool = True
+) -> zenoh.Publisher:
+    """A publisher on `key` that sends as `delivery` says (without `loopback`, to other
+    sessions only)."""
     return session.declare_publisher(
         key,
         congestion_control=_CONGESTION[delivery.congestion],
         priority=_PRIORITY[delivery.priority],
         express=delivery.express,
+        allowed_destination=zenoh.Locality.ANY if loopback else zenoh.Locality.REMOTE,
     )
 
 
@@ -252,6 +256,7 @@ class ZenohTransport:
         max_pending: int = DEFAULT_MAX_PENDING,
         delivery: Callable[[str], Delivery] = delivery_of,
         inline: bool = False,
+        loopback: bool = True,
     ) -> None:
         self.session = session
         self.stats = TransportStats()
@@ -262,6 +267,7 @@ class ZenohTransport:
             loop, max_pending, self._dispatch
         )
         self._delivery = delivery
+        self._loopback = loopback
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._owned: list[_Declared] = []
         self._closed = False
@@ -278,13 +284,17 @@ class ZenohTransport:
         delivery: Callable[[str], Delivery] = delivery_of,
         security: ClientSecurity = NO_CREDENTIALS,
         inline: bool = False,
+        loopback: bool = True,
     ) -> ZenohTransport:
         """Connect to the router at `endpoint` (retrying up to `connect_timeout` seconds) as
         `security` says (a secured router refuses a session without valid credentials).
 
         Deliveries go to `loop` (default: the running loop), or with `inline` to the
         handlers on Zenoh's threads. Each key is published as `delivery(key)` says (default
-        `bus.qos.delivery_of`; a benchmark's baseline passes another policy).
+        `bus.qos.delivery_of`; a benchmark's baseline passes another policy). Without
+        `loopback` the session's publications never reach its own subscribers (a robot has
+        no use for its own belief and coordination messages, which would cost it a delivery
+        each).
         """
         if loop is None:
             loop = asyncio.get_running_loop()
@@ -293,7 +303,14 @@ class ZenohTransport:
             mode, connect=(endpoint,), connect_timeout=connect_timeout, security=security
         )
         session = open_session(config, f"cannot connect to the router at {endpoint}")
-        return cls(session, loop, max_pending=max_pending, delivery=delivery, inline=inline)
+        return cls(
+            session,
+            loop,
+            max_pending=max_pending,
+            delivery=delivery,
+            inline=inline,
+            loopback=loopback,
+        )
 
     @property
     def closed(self) -> bool:
@@ -327,7 +344,9 @@ class ZenohTransport:
         publisher = self._publishers.get(key)
         if publisher is None:
             keys.check_key_expr(key, concrete=True)
-            publisher = declare_publisher(self.session, key, self._delivery(key))
+            publisher = declare_publisher(
+                self.session, key, self._delivery(key), loopback=self._loopback
+            )
             self._publishers[key] = publisher
         try:
             publisher.put(payload)

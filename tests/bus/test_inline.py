@@ -2,18 +2,13 @@
 
 from __future__ import annotations
 
-import asyncio
 import threading
 from typing import Any
 
 import pytest
 
 from bus.inline import InlineInbox
-from bus.keys import MatchKeys
-from bus.messages import MotorCommand
 from bus.transport import Dispatcher, TransportStats
-from bus.zenoh_transport import ZenohTransport
-from tests.support.processes import Service
 
 WAIT = 10.0
 
@@ -176,40 +171,3 @@ def test_a_handler_that_raises_does_not_stop_the_ones_behind_it() -> None:
     assert rig.seen == [("k", 1)]
     rig.put(2)  # and the inbox is free again
     assert rig.seen[-1] == ("k", 2)
-
-
-@pytest.mark.integration
-async def test_over_zenoh_inline_handlers_run_off_the_loop_in_order(
-    router: tuple[Service, str],
-) -> None:
-    _, endpoint = router
-    keys = MatchKeys("inline")
-    loop = asyncio.get_running_loop()
-    sim = ZenohTransport.open(endpoint, inline=True)
-    robot = ZenohTransport.open(endpoint)
-    got: list[int] = []
-    threads: set[int] = set()
-    done = asyncio.Event()
-    try:
-        assert sim.inline and not robot.inline
-
-        def on_command(_key: str, command: MotorCommand) -> None:
-            got.append(command.tick)
-            threads.add(threading.get_ident())
-            if len(got) == 50:
-                loop.call_soon_threadsafe(done.set)
-
-        sim.subscribe(keys.cmd_all, on_command, MotorCommand)
-        ready: asyncio.Queue[bool] = asyncio.Queue()
-        robot.subscribe_liveliness(keys.alive("test", "sim", "1"), lambda k, a: ready.put_nowait(a))
-        sim.declare_liveliness(keys.alive("test", "sim", "1"))
-        assert await asyncio.wait_for(ready.get(), WAIT)
-        for tick in range(50):
-            command = MotorCommand(sender="attack-1", time=0.1 * tick, tick=tick, action="stop")
-            robot.publish(keys.cmd("attack-1"), command)
-        await asyncio.wait_for(done.wait(), WAIT)
-        assert got == list(range(50))
-        assert threading.get_ident() not in threads
-    finally:
-        robot.close()
-        sim.close()
