@@ -78,6 +78,7 @@ class RobotProcess(RobotCore):
         loop: asyncio.AbstractEventLoop | None = None,
         cases: str | None = None,
         call_soon: Callable[[Callable[[], None]], object] | None = None,
+        team_messages: bool = True,
     ) -> None:
         self._loop = loop
         watch = None if observe is None else (lambda _core: observe(self))
@@ -91,6 +92,7 @@ class RobotProcess(RobotCore):
             timeline=timeline,
             call_soon=call_soon or self._soon,
             cases=cases,
+            team_messages=team_messages,
         )
 
     def _soon(self, callback: Callable[[], None]) -> object:
@@ -148,6 +150,9 @@ async def serve(
             loop=loop,
             cases=cases,
             call_soon=transport.call_soon,
+            # The defender and the goalie play no protocol (agents.players.Keeper ignores
+            # every team message): a teammate's belief each tick would only cost them.
+            team_messages=spec.role == "attacker" or not plain,
         )
         # Nothing reaches the brain before it is on the bus and has said so.
         with transport.hold():

@@ -72,12 +72,16 @@ class RobotCore:
         timeline: Timeline | None = None,
         call_soon: CallSoon | None = None,
         cases: str | None = None,
+        team_messages: bool = True,
     ) -> None:
         """`emit` prints milestone lines; `observe` (benchmarks, tests) is called after
         every input the brain handled; `timeline` gets this robot's part of the run's
         timeline; `call_soon` (default: at once) defers answering a percept from the bus;
-        `cases` is the digest of a CBR attacker's case base, for its line-up token."""
+        `cases` is the digest of a CBR attacker's case base, for its line-up token. Without
+        `team_messages` the robot does not subscribe to its teammates' beliefs and
+        coordination (a brain that ignores them: the robot process's keepers)."""
         self.spec = spec
+        self.team_messages = team_messages
         self.cases = cases
         self.name = spec.name
         self.brain = brain
@@ -109,7 +113,8 @@ class RobotCore:
         # One subscription for beliefs and coordination: Zenoh keeps a publisher's order
         # within a subscriber but not across two, and a teammate's belief must not overtake
         # the coordination message it sent just before (its epoch would come unannounced).
-        t.subscribe(f"{k.team(team)}/**", self._on_team, Message)
+        if self.team_messages:
+            t.subscribe(f"{k.team(team)}/**", self._on_team, Message)
         t.subscribe(k.referee_control, self._on_control, TrialControl)
         t.subscribe_liveliness(k.alive_all(team), self._on_alive)
         # What it plays, for the referee (bus.keys); before `alive`, so it is there first.
