@@ -75,9 +75,7 @@ def goto_rates(
     x, y, theta = pose
     tx, ty, ttheta = target
     ex, ey = tx - x, ty - y
-    cos_t, sin_t = math.cos(theta), math.sin(theta)
-    forward = cos_t * ex + sin_t * ey
-    left = -sin_t * ex + cos_t * ey
+    forward, left = _body_offset(pose, target)
     far = math.hypot(ex, ey) > GOTO_FACING_DISTANCE
     heading = math.atan2(ey, ex) if far else ttheta
     turn = geometry.wrap_angle(heading - theta)
@@ -88,6 +86,16 @@ def goto_rates(
         holding_ball=holding_ball,
         speeds=speeds,
     )
+
+
+def _body_offset(
+    pose: tuple[float, float, float], point: tuple[float, float, float]
+) -> tuple[float, float]:
+    """`point` seen from `pose`: (forward, left) in its body frame."""
+    x, y, theta = pose
+    ex, ey = point[0] - x, point[1] - y
+    cos_t, sin_t = math.cos(theta), math.sin(theta)
+    return cos_t * ex + sin_t * ey, -sin_t * ex + cos_t * ey
 
 
 def target_from_belief(
@@ -101,12 +109,8 @@ def target_from_belief(
     where it is goes to `target` itself."""
     if believed == pose:
         return target  # exactly, not within rounding: a noiseless world stays bit for bit
-    bx, by, btheta = believed
-    tx, ty, ttheta = target
-    ex, ey = tx - bx, ty - by
-    cos_b, sin_b = math.cos(btheta), math.sin(btheta)
-    forward = cos_b * ex + sin_b * ey
-    left = -sin_b * ex + cos_b * ey
+    btheta, ttheta = believed[2], target[2]
+    forward, left = _body_offset(believed, target)
     x, y, theta = pose
     cos_t, sin_t = math.cos(theta), math.sin(theta)
     return (
