@@ -207,6 +207,20 @@ def test_a_sigkilled_coordinator_is_replaced_within_150_ms_over_real_processes(
 
 @pytest.mark.integration
 @pytest.mark.timeout(180)
+def test_a_sigstopped_coordinator_is_replaced_within_1_5_s_and_fenced_when_it_wakes(
+    tmp_path: Path,
+) -> None:
+    _status, [report] = _chaos(tmp_path, "coordinator-pause-3s", "--scenario", "1", timeout=170)
+    checks = {c["name"]: c for c in report["checks"]}  # type: ignore[union-attr]
+    assert report["faults"] == {"pause": 1}
+    for name in ("failover", "fencing", "one-coordinator", "agreement", "termination"):
+        assert checks[name]["verdict"] == "valid", checks[name]["summary"]
+    pause = report["failover"]["pause"]  # type: ignore[index]
+    assert pause["count"] == 1 and pause["max_ms"] <= 1500.0
+
+
+@pytest.mark.integration
+@pytest.mark.timeout(180)
 def test_a_blackholed_link_drops_the_robot_and_the_match_goes_on(tmp_path: Path) -> None:
     _status, [report] = _chaos(tmp_path, "link-blackhole-5s", timeout=170)
     checks = {c["name"]: c for c in report["checks"]}  # type: ignore[union-attr]
