@@ -4,7 +4,8 @@
 
 It subscribes to its percepts, then declares its liveliness token (in that order, so
 that once the simulator sees the token the router already routes percepts to it), prints
-`robot attack-1 ready`, and answers each percept of tick k with a walk command for tick k.
+`robot attack-1 ready`, and answers each percept of tick k with a walk command for tick k,
+on the Zenoh thread that brings it (an inline transport, as the robot process's).
 
 `--echo` makes it a bare Zenoh echo instead (no codec): every sample on
 `cbrsoccer/<match>/bench/ping` is put back on `.../bench/pong`; benchmarks time the round
@@ -50,7 +51,10 @@ async def serve(args: argparse.Namespace) -> None:
     for signum in (signal.SIGTERM, signal.SIGINT):
         loop.add_signal_handler(signum, stop.set)
     keys = MatchKeys(args.match)
-    transport = ZenohTransport.open(args.router, loop=loop, security=client_security(args))
+    # Inline, as the real robot's: percepts answered on Zenoh's thread (bus.inline).
+    transport = ZenohTransport.open(
+        args.router, loop=loop, security=client_security(args), inline=True
+    )
     declared: list[object] = []
     try:
         if args.echo:
