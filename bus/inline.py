@@ -49,6 +49,7 @@ class InlineInbox:
         self._soon: deque[Callable[[], None]] = deque()
         self._overflow: Counter[str] = Counter()
         self._deliverer: int | None = None  # the thread delivering (or holding), if any
+        self._waiting = 0  # threads waiting in `hold` for the deliverer to finish
         self.closed = False
 
     def put(self, item: SampleItem) -> None:
@@ -83,8 +84,10 @@ class InlineInbox:
                 nested = True  # a handler, or a block already held: it is ours already
             else:
                 nested = False
+                self._waiting += 1
                 while self._deliverer is not None:
                     self._free.wait()
+                self._waiting -= 1
                 self._deliverer = me
         if nested:
             yield
@@ -100,7 +103,9 @@ class InlineInbox:
         failure: BaseException | None = None
         while True:
             with self._lock:
-                overflow, self._overflow = self._overflow, Counter()
+                overflow = self._overflow
+                if overflow:
+                    self._overflow = Counter()
                 items: deque[SampleItem] | tuple[()] = ()
                 soon: deque[Callable[[], None]] | tuple[()] = ()
                 if self.closed:
@@ -112,11 +117,13 @@ class InlineInbox:
                     items, self._items = self._items, deque()
                 if not (overflow or items or soon):
                     self._deliverer = None
-                    self._free.notify_all()
+                    if self._waiting:
+                        self._free.notify_all()
                     break
-            for key, count in overflow.items():
+            if overflow:
                 detail = f"the inbox held {self._capacity} samples already"
-                self._dispatch.drop("inbox", key, "queue_full", detail, count)
+                for key, count in overflow.items():
+                    self._dispatch.drop("inbox", key, "queue_full", detail, count)
             for deliver, key, value in items:
                 try:
                     deliver(key, value)
