@@ -15,6 +15,12 @@ follow the wall clock as in realtime rather than racing through the trial. Pause
 before the first reset, the process still publishes its status (and, once there is a
 world, the percepts marked not playing) every control period, so that others can see it.
 
+Who steps a lockstep tick: over a transport that runs handlers on Zenoh's threads
+(`bus.inline`, what `cbrsoccer sim` uses) the handler of the tick's last command does, once
+its batch of deliveries is in, and publishes the next tick there and then; the asyncio loop
+wakes only for a step timeout, a control, or to pace ticks nobody waits for. Over the loop
+(the in-memory bus, a fault plan's wrapper) the loop steps each tick, as it always did.
+
 Defence in depth behind the router's access control (bus.acl): a command must be signed by
 the robot whose key it is on, a control by the referee (`bus.acl.REFEREE_SENDER`), and a
 reset may not take the world back to an older trial; anything else is dropped and counted
