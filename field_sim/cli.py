@@ -149,7 +149,8 @@ async def _serve(
             settings,
             timeline=timeline,
             hold=transport.hold,
-            call_soon=transport.call_soon,
+            # Inline, the handler of a tick's last command steps it; else the loop does.
+            call_soon=transport.call_soon if transport.inline else None,
         )
         ready = f"sim ready: match {keys.match}, clock {args.clock}, router {args.router}"
         with transport.hold():  # nothing is handled before the line is out
