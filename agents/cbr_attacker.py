@@ -21,6 +21,7 @@ from __future__ import annotations
 from agents import skills
 from agents.brain import Tick, belief_of
 from agents.election import (
+    COORDINATOR_SILENCE,
     ELECTION_ROUND,
     RETRIEVAL_WINDOW,
     TAKEOVER_SILENCE,
@@ -281,7 +282,7 @@ class CBRAttacker:
             coordinator is None
             or coordinator not in present
             or (
-                view.time - election.adopted_at >= ELECTION_ROUND
+                view.time - election.adopted_at >= COORDINATOR_SILENCE
                 and not self._holds_case(coordinator, beliefs)
             )
         )
@@ -328,7 +329,8 @@ class CBRAttacker:
         if election.coordinator != self.name or election.ended or self.reuse is not None:
             return
         if view.time - election.adopted_at >= RETRIEVAL_WINDOW:
-            return  # too late in the epoch: the selector is about to name a coordinator again
+            self.protocol.give_up()  # no case in time: the selector elects on this word
+            return
         held = [
             b.case_id for b in beliefs if b.fence == election.fence and b.case_id and not b.ended
         ]

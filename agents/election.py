@@ -26,13 +26,16 @@ Fence = tuple[int, str]
 NO_EPOCH: Fence = (0, "")
 # More elections than a partition of many seconds makes (at most a few a second).
 EPOCH_LEAP = 64
-# The selector names a coordinator again when no case came within this long; it is also
-# the round within which two epochs converge.
+# The round within which two epochs converge, and the bound on every wait of an election.
 ELECTION_ROUND = 1.0
-# A coordinator that has found no case this long after its election leaves the retrieval
-# to the next epoch: the selector names a coordinator again at ELECTION_ROUND, and a case
-# sent in the same tick would make two coordinators at once.
+# A coordinator that has found no case this long after its election gives the epoch up
+# (EpochEnded, implied by its belief too), and the selector elects on that word. Waiting on
+# the word, not on a clock, is what keeps a case still on its way (late messages) from
+# arriving in the next coordinator's epoch.
 RETRIEVAL_WINDOW = ELECTION_ROUND - 0.2
+# The selector names a coordinator again without that word, when neither a case nor the end
+# came within this long: the coordinator never heard it was elected, or is cut off.
+COORDINATOR_SILENCE = 2 * ELECTION_ROUND
 # No robot elects while a teammate whose token is up has been silent for less than this
 # (though a case that needs it aborts after 0.5 s): a lossy radio silences a teammate for
 # 0.5 s far more often than for 2 s (5 lost beliefs in a row against 20: 3 % against 1e-6

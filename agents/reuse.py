@@ -294,6 +294,11 @@ class Coordination:
         else:
             self.executed = outcome.command
 
+    def give_up(self) -> None:
+        """The coordinator found no case within its window: the epoch ends without one."""
+        self.send(EpochEnded)
+        self.election.end()
+
     def end_epoch_if_all_done(self) -> None:
         reuse = self.reuse
         if reuse is None or reuse.coordinator != self.name or not set(reuse.roles) <= reuse.done:

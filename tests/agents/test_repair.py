@@ -16,7 +16,7 @@ from typing import Any
 import pytest
 
 from agents.cbr_attacker import CBRAttacker
-from agents.election import ELECTION_ROUND, TAKEOVER_SILENCE
+from agents.election import ELECTION_ROUND, RETRIEVAL_WINDOW, TAKEOVER_SILENCE
 from agents.repair import CONFIRM_WITHIN
 from bus.membership import make_incarnation
 from bus.messages import (
@@ -384,22 +384,28 @@ def test_beliefs_imply_nothing_for_an_epoch_behind_ours() -> None:
     assert b.state == "ADAPT" and b.election.stale == 0
 
 
-def test_a_coordinator_late_in_its_epoch_leaves_the_case_to_the_next_election() -> None:
-    """No case fits for 0.8 s; when one does, the selector is about to elect again: a case
-    sent now could go out in the very tick of the new epoch (two coordinators)."""
+def test_a_coordinator_without_a_case_in_time_gives_the_epoch_up_and_the_selector_elects() -> None:
+    """No case fits within the coordinator's retrieval window: it ends the epoch itself (its
+    EpochEnded, its belief too) instead of racing the selector's clock with a case that may
+    still be on its way; the selector elects on that word."""
     team = Team.of()
     poses = {"attack-1": (-2000.0, -1500.0, 0.0), "attack-2": (1800.0, 0.0, 0.0)}
     team.begin(poses, (2000.0, 1000.0))  # no case fits this ball
     (elected,) = team.sent(CoordinatorElected)
     assert elected.coordinator == "attack-2" and not team.sent(CaseAssigned)
-    for _ in range(ROUND_TICKS - 2):
+    while not team.sent(EpochEnded):
         team.step(poses, (2000.0, 1000.0))
+    (ended,) = team.sent(EpochEnded)
+    assert (ended.sender, ended.fence) == ("attack-2", (1, "attack-1"))
+    # The window runs on the coordinator's clock from when it heard of its election (it
+    # ticks before the selector's message of that tick reaches it): within a tick of it.
+    assert abs(ended.time - elected.time - RETRIEVAL_WINDOW) <= 0.1 + 1e-6
+    assert len(team.sent(CoordinatorElected)) == 1 and not team.sent(CaseAssigned)
     poses["attack-2"] = GETTER_SPOT
-    team.step(poses, (0.0, 0.0))  # 0.9 s in: a case fits now, but too late in the epoch
-    assert not team.sent(CaseAssigned)
-    team.step(poses, (0.0, 0.0))  # the selector elects again; the new coordinator retrieves
+    team.step(poses, (0.0, 0.0))  # the selector elects on the word; a case fits now
+    assert [m.fence for m in team.sent(CoordinatorElected)] == [(1, "attack-1"), (2, "attack-1")]
     (case,) = team.sent(CaseAssigned)
-    assert case.fence == team.sent(CoordinatorElected)[-1].fence == (2, "attack-1")
+    assert (case.sender, case.fence) == ("attack-2", (2, "attack-1"))
 
 
 def _coordinating(brain: CBRAttacker) -> bool:
@@ -477,10 +483,7 @@ def test_a_robot_running_again_after_a_stop_waits_to_hear_its_team() -> None:
     by_a = [m for m in team.log[before:] if m.sender == "attack-1" and not isinstance(m, Belief)]
     assert by_a == []
     team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
-    assert a.election.fence == b.election.fence and b.election.fence[1] == "attack-2"
-    assert [m.fence for m in team.sent(CoordinatorElected) if m.sender == "attack-1"] == [
-        (1, "attack-1")
-    ]
+    assert a.election.fence == b.election.fence  # one team again
 
 
 def test_the_selector_waits_for_the_belief_that_follows_a_teammates_abort() -> None:
@@ -517,10 +520,10 @@ def test_the_selector_waits_for_the_belief_that_follows_a_teammates_abort() -> N
 
 
 def test_what_a_stopped_robot_hears_while_stopped_starts_its_clocks_when_it_wakes() -> None:
-    """No case fits: attack-2, alone while attack-1 is stopped, names itself coordinator
-    again every election round. attack-1 handles what queued up while it was stopped on
-    the clock of its last percept; the epoch it adopts then must not look a round old the
-    moment it wakes (it would elect at once, beside attack-2)."""
+    """No case fits: attack-2, alone while attack-1 is stopped, takes over and names itself
+    coordinator. attack-1 handles what queued up while it was stopped on the clock of its
+    last percept; the epoch it adopts then must not look older than the coordinator's
+    patience the moment it wakes (it would elect at once, beside attack-2)."""
     team = Team.of()
     poses = {"attack-1": (-2000.0, -1500.0, 0.0), "attack-2": (1800.0, 0.0, 0.0)}
     ball = (2000.0, 1000.0)  # no case fits this ball
@@ -534,12 +537,15 @@ def test_what_a_stopped_robot_hears_while_stopped_starts_its_clocks_when_it_wake
         return name == "attack-1"
 
     team.lose = stopped
-    for _ in range(30):
+    own = [(2, "attack-2")]
+    while [m.fence for m in team.sent(CoordinatorElected) if m.sender == "attack-2"] != own:
+        team.step({"attack-2": poses["attack-2"]}, ball)
+    for _ in range(2):
         team.step({"attack-2": poses["attack-2"]}, ball)
     team.lose = None
     for message in queued:
         a.on_message(message)  # the backlog, before the first percept after the stop
-    assert a.election.fence == b.election.fence and a.election.coordinator == "attack-2"
+    assert a.election.fence == b.election.fence == (2, "attack-2")
     elected = len(team.sent(CoordinatorElected))
     team.step(poses, ball)
     team.step(poses, ball)
