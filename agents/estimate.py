@@ -63,10 +63,12 @@ class NoiseLevel:
         self._angular = angular
         self._last: deque[tuple[float, tuple[float, ...]]] = deque(maxlen=2)
         self._residuals: deque[float] = deque(maxlen=NOISE_WINDOW)
+        self._sigma = 0.0  # of the residuals as they are (read several times a tick)
 
     def reset(self) -> None:
         self._last.clear()
         self._residuals.clear()
+        self._sigma = 0.0
 
     def add(self, time: float, sample: tuple[float, ...]) -> None:
         if self._last and not _REGULAR[0] <= time - self._last[-1][0] <= _REGULAR[1]:
@@ -75,6 +77,7 @@ class NoiseLevel:
             (_, a), (_, b) = self._last
             d2 = [self._difference(z, y, x) for x, y, z in zip(a, b, sample, strict=True)]
             self._residuals.append(math.hypot(*d2))
+            self._sigma = self._measure()
         self._last.append((time, sample))
 
     def _difference(self, newest: float, middle: float, oldest: float) -> float:
@@ -84,6 +87,9 @@ class NoiseLevel:
 
     @property
     def sigma(self) -> float:
+        return self._sigma
+
+    def _measure(self) -> float:
         if len(self._residuals) < 3:
             return 0.0
         sigma = statistics.median(self._residuals) / self._scale
