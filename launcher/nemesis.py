@@ -27,7 +27,7 @@ from typing import Any
 from bus.credentials import NO_CREDENTIALS, ClientSecurity
 from bus.errors import KeyExprError
 from bus.keys import MatchKeys, parse_alive
-from bus.messages import SimStatus, TrialControl
+from bus.messages import Belief, SimStatus, TrialControl
 from bus.timeline import EntryKind, TimelineEntry
 from bus.transport import Transport
 from chaos.faults import LinkFault, PartitionFault, ProcessFault
@@ -47,6 +47,8 @@ def needs_proxies(plan: FaultPlan) -> bool:
 
 
 WindowKey = tuple[int, int] | tuple[int, int, str]
+# Wall seconds a healed or reset window waits at most for its robots to be heard again.
+RETURN_LIMIT = 5.0
 # Wall seconds after which a reset whose robot's token the router never dropped is over.
 RESET_SETTLES = 2.0
 
@@ -82,9 +84,11 @@ class Nemesis:
         self._transport: Transport | None = None
         self._moment: tuple[int | None, int, float, int] | None = None
         self._pauses: dict[int, tuple[Child, ProcessFault]] = {}  # pid → the pause holding it
-        # Robots whose link was reset, until their session is back: (fault, window key,
-        # whether the router has dropped their token yet).
-        self._resets: dict[str, tuple[LinkFault, WindowKey, bool]] = {}
+        self._absent: set[str] = set()  # robots whose token the router has dropped
+        # Windows whose links are healed (or were reset) but whose robots are not all back:
+        # robot → what it is waiting for ("drop" of its token by the router, the "token"
+        # back, then to "speak": its first belief).
+        self._returning: dict[WindowKey, tuple[Window, dict[str, str]]] = {}
 
     async def open(
         self, router: str, match: str, *, security: ClientSecurity = NO_CREDENTIALS
@@ -102,6 +106,8 @@ class Nemesis:
         transport.subscribe(keys.referee_control, self._on_control, TrialControl)
         transport.subscribe(keys.sim_status, self._on_status, SimStatus)
         transport.subscribe_liveliness(keys.alive_all(), self._on_alive, history=False)
+        for team in ("attack", "defend"):
+            transport.subscribe(keys.belief_all(team), self._on_belief, Belief)
 
     def observe(self, entry: TimelineEntry) -> None:
         """Every timeline entry the launcher collects (the robots' say who holds which role)."""
@@ -258,52 +264,76 @@ class Nemesis:
         self._window_entry(fault, "begin", sorted(targets))
         self._counts[fault.effect] += 1
 
-    def _end(self, fault: Window, key: WindowKey) -> None:
-        for name in self._open.pop(key):
+    def _end(self, fault: Window, key: WindowKey, *, now: bool = False) -> None:
+        """Heal the window's links. Its robots are cut off until they are heard again: a
+        blackholed session the router dropped comes back up to about 2 s after the heal,
+        and a robot's first percepts after it may still be lost. So the window ends at the
+        first belief of each, once its token is back (`now`: at once, the trial is over)."""
+        cut = self._open.pop(key)
+        for name in cut:
             self._proxy(name, lambda p: p.heal())
+        if cut and not now:
+            stages = {name: "token" if name in self._absent else "speak" for name in cut}
+            self._await_return(key, fault, stages)
+            return
         self._window_entry(fault, "end", [])
 
     def _close_windows(self) -> None:
         """A trial's windows close with it."""
         faults = {f.index: f for f in self.plan.window_faults}
         for key in list(self._open):
-            self._end(faults[key[0]], key)
+            self._end(faults[key[0]], key, now=True)
+        for key in list(self._returning):
+            self._returned(key)
 
     def _reset(self, fault: LinkFault, name: str, key: tuple[int, int]) -> None:
-        """Reset `name`'s link. The router drops its session, and until the session is back
-        the team cannot hear it: a partition, recorded as a window from the reset to the
-        return of its token (or, if the router never dropped it, `RESET_SETTLES` later)."""
+        """Reset `name`'s link. The router drops its session, and until the robot is heard
+        again the team cannot hear it: a partition, recorded as a window from the reset to
+        its first belief after its token is back (if the router never dropped the token
+        within `RESET_SETTLES`, its first belief after that)."""
         self._proxy(name, lambda p: p.reset())
         self._counts["reset"] += 1
         window = (key[0], key[1], name)
-        self._open[window] = frozenset()  # nothing to heal: the session comes back by itself
-        self._resets[name] = (fault, window, False)
         self._window_entry(fault, "begin", [name])
+        self._await_return(window, fault, {name: "drop"})
 
         def settled() -> None:
-            held = self._resets.get(name)
-            if held is not None and held[1] == window and not held[2]:
-                self._reset_over(name)
+            held = self._returning.get(window)
+            if held is not None and held[1].get(name) == "drop":
+                held[1][name] = "speak"
 
         self._later(RESET_SETTLES, settled)
+
+    def _await_return(self, key: WindowKey, fault: Window, stages: dict[str, str]) -> None:
+        self._returning[key] = (fault, stages)
+        self._later(RETURN_LIMIT, lambda: self._returned(key))
 
     def _on_alive(self, key: str, alive: bool) -> None:
         try:
             robot = parse_alive(key).robot
         except KeyExprError:
             return
-        held = self._resets.get(robot)
-        if held is None:
-            return
-        if not alive:
-            self._resets[robot] = (held[0], held[1], True)
-        elif held[2]:
-            self._reset_over(robot)
+        if alive:
+            self._absent.discard(robot)
+        else:
+            self._absent.add(robot)
+        before, after = ("token", "speak") if alive else ("drop", "token")
+        for _, stages in self._returning.values():
+            if stages.get(robot) == before:
+                stages[robot] = after
 
-    def _reset_over(self, name: str) -> None:
-        fault, window, _ = self._resets.pop(name)
-        if window in self._open:
-            self._end(fault, window)
+    def _on_belief(self, _key: str, belief: Belief) -> None:
+        for key, (_, stages) in list(self._returning.items()):
+            if stages.get(belief.robot) == "speak":
+                del stages[belief.robot]
+                if not stages:
+                    self._returned(key)
+
+    def _returned(self, key: WindowKey) -> None:
+        """The window's robots are back (or the wait is over): it ends now."""
+        held = self._returning.pop(key, None)
+        if held is not None:
+            self._window_entry(held[0], "end", [])
 
     def _window_entry(self, fault: Window, phase: str, targets: list[str]) -> None:
         kind = fault.kind if isinstance(fault, PartitionFault) else fault.effect
