@@ -13,6 +13,7 @@ from typing import Final
 from bus.timeline import TimelineEntry
 from chaos.acting import coordinators
 from chaos.story import Epoch, Story, coordinating, epoch_of, unplaced, unplaced_reason
+from chaos.targets import is_robot
 from chaos.verdict import Bounds, CheckResult, Clock, Violation, judge, many
 
 FAILOVER_FAULTS: Final = ("kill", "pause")
@@ -159,8 +160,10 @@ def failover(story: Story, bounds: Bounds, clock: Clock) -> CheckResult:
     (clock "sim"); bounds `failover_kill` and `failover_pause`. With no takeover before the
     trial ended (or before a paused victim resumed) the case is not counted if that came
     within the bound, and is a violation if it came later; with neither, it is a violation
-    once the timeline runs past the bound, else unknown. Figures: the latencies of each
-    kind (count, median, max, values) and how many cases were not counted.
+    once the timeline runs past the bound, else unknown. A fault that leaves no robot of the
+    victim's team running (the others killed or stopped already) is not counted: nobody
+    could take over. Figures: the latencies of each kind (count, median, max, values) and
+    how many cases were not counted.
     """
     acts = coordinators(story)
     violations: list[Violation] = []
@@ -173,6 +176,9 @@ def failover(story: Story, bounds: Bounds, clock: Clock) -> CheckResult:
             continue
         stint = acts.struck.get(seq)
         if stint is None and entry.data.get("role") != "coordinator":
+            continue
+        if not _teammates_running(story, seq):
+            not_counted += 1  # nobody left who could take over (killed or stopped too)
             continue
         epoch = stint.epoch if stint is not None else acts.epochs[seq]
         trial = stint.trial if stint is not None else story.places[seq].trial
@@ -200,6 +206,26 @@ def failover(story: Story, bounds: Bounds, clock: Clock) -> CheckResult:
         unknowns=unknowns,
         figures=figures,
     )
+
+
+_DOWN: Final = {"kill": True, "exit": True, "pause": True, "start": False, "restart": False,
+                "resume": False}  # fmt: skip
+
+
+def _teammates_running(story: Story, seq: int) -> bool:
+    """Whether a robot of the victim's team was running when entry `seq` struck: one seen
+    in the timeline whose last process event before it was not a kill, exit or pause."""
+    victim = story.entries[seq].process
+    team = victim.rsplit("-", 1)[0]
+    down: dict[str, bool] = {}
+    seen: set[str] = set()
+    for entry in story.entries[:seq]:
+        if entry.process.rsplit("-", 1)[0] != team or not is_robot(entry.process):
+            continue
+        seen.add(entry.process)
+        if entry.kind == "process" and entry.data.get("event") in _DOWN:
+            down[entry.process] = _DOWN[entry.data["event"]]
+    return any(not down.get(robot, False) for robot in seen - {victim})
 
 
 @dataclass(frozen=True)

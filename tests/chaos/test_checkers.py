@@ -678,6 +678,27 @@ def test_a_coordinator_struck_after_its_trial_ended_needs_no_successor() -> None
     assert (result.verdict, result.figures["not_counted"]) == ("valid", 1)
 
 
+@pytest.mark.parametrize(
+    ("before", "counted"),
+    [("kill", False), ("pause", False), (None, True)],
+    ids=["teammate-killed", "teammate-stopped", "teammate-running"],
+)
+def test_a_coordinator_with_no_teammate_running_needs_no_successor(
+    before: str | None, counted: bool
+) -> None:
+    """attack-1 was killed (or stopped) already: when attack-2, the coordinator, is killed
+    nobody is left who could take over, and the trial ending with no successor is no fault."""
+    run = Run(walls=True).run("begin", wall=999.0).trial("begin", tick=0)
+    run.send(B, "case", tick=2).state(B, "ADAPT", tick=2).state(A, "ADAPT", tick=5)
+    if before is not None:
+        run.process(A, before, wall=1000.5)
+    run.process(B, "kill", wall=1001.0)
+    result = check_failover(ending(run.trial("end", tick=15, wall=1001.5)))
+    assert (result.verdict, result.figures["not_counted"]) == (
+        ("invalid", 0) if counted else ("valid", 1)
+    )
+
+
 def test_failover_on_a_truncated_timeline_is_unknown() -> None:
     result = check_failover(truncated(struck_coordinator("kill", takeover(wall=1001.125))))
     assert result.summary == INCOMPLETE + "1 takeover within bounds, 0 not counted"
