@@ -159,6 +159,11 @@ class CBRAttacker:
         if not percept.playing:
             self.protocol.pause()
             return Tick(view.command("stop"), self.protocol.flush())
+        if self._just_woke(percept.time):
+            # Back from a stop and not heard from its team since: whatever it holds (an
+            # epoch, a case, its part in it) may be over. It stands still and acts in
+            # nothing until a teammate's belief tells it where the team is.
+            return Tick(skills.stand(view), self.protocol.flush())
         self._decide(view)
         return Tick(self._act(view), self.protocol.flush())
 
@@ -231,9 +236,6 @@ class CBRAttacker:
         beliefs = self.mates.teammates(now)
         self._fall_back_if_alone_above(beliefs, now)
         held = any(b.has_ball for b in beliefs)
-        if self._just_woke(now) and protocol.reuse is not None:
-            # What it holds of its teammates is as old as its stop: not a proof they left.
-            present = present | set(protocol.reuse.roles)
         protocol.check(view, self._ball_sigma, present, held)
         # What teammates missed of what we sent before this tick (nothing of an epoch just
         # aborted: a case re-sent in the tick of its abort is a coordinator acting), then
@@ -263,7 +265,7 @@ class CBRAttacker:
         return woke is not None and now - woke < ELECTION_ROUND and not self.mates.heard_since(woke)
 
     def _elect_if_selector(self, view: View, present: set[str], beliefs: list[Belief]) -> None:
-        if selector_of(present) != self.name or self._just_woke(view.time):
+        if selector_of(present) != self.name:
             return
         if self.mates.lately(view.time, TAKEOVER_SILENCE) - present:
             # A teammate, its token up, fell silent only just now: most likely lost beliefs.
