@@ -323,6 +323,11 @@ class Nemesis:
                 stages[robot] = after
 
     def _on_belief(self, _key: str, belief: Belief) -> None:
+        moment = self._moment
+        if moment is not None and belief.trial == moment[1] and belief.tick > moment[3]:
+            # A robot's belief can be ahead of the last status heard: the window it ends
+            # lasts to the tick it was made in.
+            self._moment = (moment[0], moment[1], belief.time, belief.tick)
         for key, (_, stages) in list(self._returning.items()):
             if stages.get(belief.robot) == "speak":
                 del stages[belief.robot]
