@@ -31,11 +31,12 @@ def termination(story: Story, bounds: Bounds) -> CheckResult:
     of the same incarnation in the same state, epoch and case (its coordinator changed) does
     not end the stay: the robot's own timeout clock runs on. (A new epoch or case in the same
     state does: the robot went through INITIAL within the tick, unrecorded.) Time the
-    robot's process spent stopped (a `pause` to its `resume`) is not part of its stay: a
-    SIGSTOPped robot keeps no clock, and what is checked is that once it runs again it
-    leaves within what was left of its timeout. States whose timeout is None are exempt.
-    Figures: trials begun and ended, the longest stay measured
-    in each state.
+    robot's process spent stopped (a `pause` to its `resume`), or cut off the router by a
+    link window (blackhole, reset, link-layer partition: its begin to its end), is not part
+    of its stay: a SIGSTOPped robot, or one no percept reaches, keeps no clock, and what is
+    checked is that once it runs again it leaves within what was left of its timeout.
+    States whose timeout is None are exempt. Figures: trials begun and ended, the longest
+    stay measured in each state.
     """
     found: list[tuple[int, Violation]] = []  # with the seq of the entry it starts at
     begins = sorted(story.trial_begins.items(), key=lambda item: item[1])
@@ -90,6 +91,7 @@ def _stays(story: Story) -> tuple[list[_Stay], list[TimelineEntry]]:
     last: dict[tuple[str, int], int] = {}  # (robot, trial) → seq of its open state entry
     frozen: dict[int, float] = {}  # seq of an open state entry → seconds its robot was stopped
     stopped: dict[tuple[str, int], float] = {}  # (robot, trial) → when its pause began
+    cut: dict[tuple[str, object], list[str]] = {}  # open link windows → the robots cut off
 
     def leave(seq: int, end_seq: int | None, time: float | None) -> None:
         entry = story.entries[seq]
@@ -115,17 +117,28 @@ def _stays(story: Story) -> tuple[list[_Stay], list[TimelineEntry]]:
                     continue  # only its coordinator changed: the robot's clock runs on
                 leave(last.pop(key), seq, entry.time)
             last[key] = seq
-        elif entry.kind == "process" and entry.data["event"] in ("pause", "resume"):
+        elif _stops(entry) or _restarts(entry, cut):
             place = story.places[seq]
             if place.trial is None or place.time is None:
                 continue
-            key = (entry.process, place.trial)
-            if entry.data["event"] == "pause":
-                stopped[key] = place.time
-            elif key in stopped:
-                paused = place.time - stopped.pop(key)
-                if key in last:
-                    frozen[last[key]] = frozen.get(last[key], 0.0) + paused
+            if entry.kind == "fault":  # a link cut: its robots hear no percept, no clock
+                fault = (entry.process, entry.data.get("plan_fault"))
+                if entry.data.get("phase") == "begin":
+                    targets = str(entry.data.get("target", ""))
+                    cut[fault] = robots = [r for r in targets.split(",") if r]
+                else:
+                    robots = cut.pop(fault, [])
+                going = entry.data.get("phase") == "begin"
+            else:
+                robots, going = [entry.process], entry.data["event"] == "pause"
+            for name in robots:
+                key = (name, place.trial)
+                if going:
+                    stopped.setdefault(key, place.time)
+                elif key in stopped:
+                    paused = place.time - stopped.pop(key)
+                    if key in last:
+                        frozen[last[key]] = frozen.get(last[key], 0.0) + paused
         elif entry.kind == "process" and entry.data["event"] in ("kill", "exit"):
             for key, begun in list(last.items()):
                 robot = story.entries[begun]
@@ -139,6 +152,33 @@ def _stays(story: Story) -> tuple[list[_Stay], list[TimelineEntry]]:
     for seq in last.values():
         leave(seq, None, None)
     return stays, lost
+
+
+# Link faults that cut a robot off the router: no percepts reach it, so no clock runs.
+_CUTTING: Final = frozenset({"blackhole", "reset", "partition"})
+
+
+def _stops(entry: TimelineEntry) -> bool:
+    """A pause of a robot's process, or the begin of a link window cutting robots off."""
+    if entry.kind == "process":
+        return bool(entry.data["event"] == "pause")
+    return (
+        entry.kind == "fault"
+        and entry.data.get("fault") in _CUTTING
+        and entry.data.get("phase") == "begin"
+        and (entry.data.get("fault") != "partition" or entry.data.get("layer") == "link")
+    )
+
+
+def _restarts(entry: TimelineEntry, cut: dict[tuple[str, object], list[str]]) -> bool:
+    """The resume of a paused process, or the end of an open link window."""
+    if entry.kind == "process":
+        return bool(entry.data["event"] == "resume")
+    return (
+        entry.kind == "fault"
+        and entry.data.get("phase") == "end"
+        and (entry.process, entry.data.get("plan_fault")) in cut
+    )
 
 
 def _same_stay(held: TimelineEntry, entry: TimelineEntry) -> bool:

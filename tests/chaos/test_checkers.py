@@ -245,6 +245,27 @@ def test_time_a_robot_spends_stopped_is_not_part_of_its_stay(
     assert result.verdict == verdict, result.summary
 
 
+@pytest.mark.parametrize(
+    ("cut", "verdict"), [(True, "valid"), (False, "invalid")], ids=["cut-off", "connected"]
+)
+def test_time_a_robot_spends_cut_off_the_router_is_not_part_of_its_stay(
+    cut: bool, verdict: str
+) -> None:
+    """attack-2 waits in WAIT_END (timeout 33 s) from 1.0 s; its link is blackholed from
+    2.0 s and it is heard again at 40.0 s (in lockstep the world runs on without it): no
+    percept reached it, so its clock ran 1 + 5 s, not 44 s."""
+    run = Run().run("begin").trial("begin", tick=0)
+    run.state(B, "WAIT_END", tick=10)
+    if cut:
+        run.fault("launcher", "blackhole", tick=20, phase="begin", target=B)
+    run.state(A, "INITIAL", tick=30, time=3.0)
+    if cut:
+        run.fault("launcher", "blackhole", tick=400, phase="end", target="")
+    run.state(B, "INITIAL", tick=450, time=45.0)
+    result = check_termination(ending(run.trial("end", tick=500, time=50.0)))
+    assert result.verdict == verdict, result.summary
+
+
 # --- one coordinator -------------------------------------------------------------------------
 
 
