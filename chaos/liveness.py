@@ -24,7 +24,9 @@ def termination(story: Story, bounds: Bounds) -> CheckResult:
     state longer than the state's `timeout` + `bounds.state_slack` in simulated time.
 
     A trial without an end is a violation once the run is over (the timeline is complete)
-    or once a later trial began; before that the timeline cannot tell. A stay runs from a
+    or once a later trial began; before that the timeline cannot tell. A trial whose referee
+    was killed before its end is not (its successor plays the trial again under a new id,
+    and that one must end). A stay runs from a
     robot's `state` entry to its next `state` entry in the same trial, else to the death
     (kill or exit) of its incarnation, else to the trial's end; a stay still open at the end
     of the timeline is measured to the last simulated time recorded in its trial. An entry
@@ -41,7 +43,7 @@ def termination(story: Story, bounds: Bounds) -> CheckResult:
     found: list[tuple[int, Violation]] = []  # with the seq of the entry it starts at
     begins = sorted(story.trial_begins.items(), key=lambda item: item[1])
     for trial, seq in begins:
-        if trial in story.trial_ends:
+        if trial in story.trial_ends or _referee_killed(story, seq):
             continue
         later = any(other > seq for _, other in begins)
         if story.complete or later:
@@ -152,6 +154,18 @@ def _stays(story: Story) -> tuple[list[_Stay], list[TimelineEntry]]:
     for seq in last.values():
         leave(seq, None, None)
     return stays, lost
+
+
+def _referee_killed(story: Story, begun: int) -> bool:
+    """Whether the referee that began a trial (entry `begun`) was killed before it could
+    end it: the next referee plays that trial again under a new id."""
+    referee = story.entries[begun].process
+    for entry in story.entries[begun + 1 :]:
+        if entry.kind == "trial" and entry.process == referee and entry.data["event"] == "begin":
+            return False
+        if entry.kind == "process" and entry.process == referee and entry.data["event"] == "kill":
+            return True
+    return False
 
 
 # Link faults that cut a robot off the router: no percepts reach it, so no clock runs.

@@ -157,6 +157,10 @@ class Nemesis:
     def _process_faults(self, number: int | None, status: SimStatus) -> None:
         for fault in self.plan.process_faults:
             key = (fault.index, status.trial)
+            if fault.kind == "referee-kill" and number is not None:
+                # Once per trial of the run: the next referee plays the trial again under a
+                # new id, and killing it each time could replay the trial for ever.
+                key = (fault.index, -1 - number)
             if key in self._done or not fault.in_trial(number):
                 continue
             if status.time < self.plan.fault_time(fault, number):

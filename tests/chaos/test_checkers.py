@@ -186,6 +186,26 @@ def test_a_trial_that_began_and_never_ended_breaks_termination() -> None:
     assert first(result) == (0, 1, "trial 1 (number 0) began but never ended")
 
 
+@pytest.mark.parametrize(
+    ("replay_ends", "verdict"), [(True, "valid"), (False, "invalid")], ids=["replayed", "lost"]
+)
+def test_a_trial_whose_referee_was_killed_is_replayed_not_ended(
+    replay_ends: bool, verdict: str
+) -> None:
+    """The referee is killed in trial 1; the next one plays the same trial (number 0) again
+    as trial 2: trial 1 needs no end, trial 2 does."""
+    run = Run().run("begin").trial("begin", tick=0).state(B, "INITIAL", tick=5)
+    run.process("referee", "kill")
+    run.process("referee", "restart")
+    run.trial("begin", trial=2, number=0, tick=0)
+    if replay_ends:
+        run.trial("end", trial=2, number=0, tick=30)
+    result = check_termination(ending(run))
+    assert result.verdict == verdict, result.summary
+    if verdict == "invalid":
+        assert first(result) == (0, 2, "trial 2 (number 0) began but never ended")
+
+
 def test_a_trial_still_running_when_the_timeline_stops_is_unknown() -> None:
     run = Run().run("begin").trial("begin", tick=0).state(B, "INITIAL", tick=5)
     result = check_termination(run.entries)
