@@ -37,6 +37,16 @@ from bus.transport import Dispatcher
 SampleItem = tuple[Callable[[str, Any], None], str, Any]
 
 
+def admit(items: deque[Any], capacity: int, overflow: Counter[str], item: Any) -> bool:
+    """Queue `item` (a (deliver, key, value) sample) unless `capacity` are queued already,
+    then count it against its key instead. The caller holds the queue's lock."""
+    if len(items) >= capacity:
+        overflow[item[1]] += 1
+        return False
+    items.append(item)
+    return True
+
+
 class InlineInbox:
     """Samples delivered on the threads that bring them, one at a time, in arrival order."""
 
@@ -55,12 +65,8 @@ class InlineInbox:
     def put(self, item: SampleItem) -> None:
         """Called on any thread (a Zenoh thread, or one that publishes to itself)."""
         with self._lock:
-            if self.closed:
+            if self.closed or not admit(self._items, self._capacity, self._overflow, item):
                 return
-            if len(self._items) >= self._capacity:
-                self._overflow[item[1]] += 1
-                return
-            self._items.append(item)
             if self._deliverer is not None:
                 return
             self._deliverer = threading.get_ident()

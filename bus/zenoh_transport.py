@@ -45,7 +45,7 @@ import zenoh
 from bus import codec, keys
 from bus.credentials import NO_CREDENTIALS, ClientSecurity, RouterSecurity, TlsFiles
 from bus.errors import TransportError
-from bus.inline import InlineInbox
+from bus.inline import InlineInbox, admit
 from bus.messages import Message
 from bus.qos import ROUTER_SETTINGS, Delivery, Priority, delivery_of
 from bus.transport import Dispatcher, LivelinessHandler, M, MessageHandler, TransportStats
@@ -200,12 +200,8 @@ class SampleInbox:
     def put(self, item: SampleItem) -> None:
         """Called on a Zenoh thread."""
         with self._lock:
-            if self.closed:
+            if self.closed or not admit(self._items, self._capacity, self._overflow, item):
                 return
-            if len(self._items) >= self._capacity:
-                self._overflow[item[1]] += 1
-                return
-            self._items.append(item)
             if self._scheduled:
                 return
             self._scheduled = True
