@@ -90,6 +90,10 @@ class TrialWatch:
     _heard: set[tuple[object, ...]] = field(default_factory=set)
 
     def __post_init__(self) -> None:
+        self._from_scratch()
+
+    def _from_scratch(self) -> None:
+        """A judge and a trace that have seen nothing of the trial yet."""
         self.judge = TrialJudge(
             timeout=self.timeout, possession=self.possession, window=self.possession_window
         )
@@ -175,11 +179,7 @@ class TrialWatch:
         self._contradicted_since = None
         self.repairs += 1
         if status.tick == 0:
-            self.judge = TrialJudge(
-                timeout=self.timeout, possession=self.possession, window=self.possession_window
-            )
-            plan = self.plan
-            self.tracer = TraceRecorder(plan.scenario_key, plan.approach, plan.number)
+            self._from_scratch()
         self.phase = "starting"
         return self._send("start", now)
 
