@@ -105,9 +105,11 @@ class Nemesis:
         self._transport = transport
         transport.subscribe(keys.referee_control, self._on_control, TrialControl)
         transport.subscribe(keys.sim_status, self._on_status, SimStatus)
-        transport.subscribe_liveliness(keys.alive_all(), self._on_alive, history=False)
-        for team in ("attack", "defend"):
-            transport.subscribe(keys.belief_all(team), self._on_belief, Belief)
+        if needs_proxies(self.plan):
+            # Only a link window waits for its robots to be heard again.
+            transport.subscribe_liveliness(keys.alive_all(), self._on_alive, history=False)
+            for team in ("attack", "defend"):
+                transport.subscribe(keys.belief_all(team), self._on_belief, Belief)
 
     def observe(self, entry: TimelineEntry) -> None:
         """Every timeline entry the launcher collects (the robots' say who holds which role)."""
