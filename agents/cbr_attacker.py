@@ -100,6 +100,7 @@ class CBRAttacker:
         self._alone_above = AloneAbove()
         self._ball_sigma = 0.0
         self._pose_sigma = 0.0
+        self._commanded: MotorCommand | None = None  # last tick's: the pose filter's odometry
         self._view: View | None = None
         self._percept: Percept | None = None
         self._trial: int | None = None
@@ -158,14 +159,17 @@ class CBRAttacker:
         view = self._estimate(percept)
         if not percept.playing:
             self.protocol.pause()
-            return Tick(view.command("stop"), self.protocol.flush())
-        if self._just_woke(percept.time):
+            command = view.command("stop")
+        elif self._just_woke(percept.time):
             # Back from a stop and not heard from its team since: whatever it holds (an
             # epoch, a case, its part in it) may be over. It stands still and acts in
             # nothing until a teammate's belief tells it where the team is.
-            return Tick(skills.stand(view), self.protocol.flush())
-        self._decide(view)
-        return Tick(self._act(view), self.protocol.flush())
+            command = skills.stand(view)
+        else:
+            self._decide(view)
+            command = self._act(view)
+        self._commanded = command
+        return Tick(command, self.protocol.flush())
 
     def on_message(self, message: Message) -> list[Message]:
         now = self._now()
@@ -387,7 +391,7 @@ class CBRAttacker:
 
     def _estimate(self, percept: Percept) -> View:
         """The percept as the filters see it: the brain's view of this tick."""
-        pose = self.pose_filter.update(percept.pose, percept.time)
+        pose = self.pose_filter.update(percept.pose, percept.time, self._commanded)
         ball = self.ball_filter.update(percept.ball, percept.time)
         self._opponent_estimates = self.opponent_filter.update(percept.opponents, percept.time)
         self._pose_sigma, self._ball_sigma = pose.sigma, ball.sigma
@@ -432,5 +436,6 @@ class CBRAttacker:
         self.default.reset()
         self.ball_filter.reset()
         self.pose_filter.reset()
+        self._commanded = None
         self.opponent_filter.reset()
         self._alone_above.reset()

@@ -16,8 +16,11 @@ brain sees the percepts as they are, so nothing gets worse without noise.
   prediction moves the ball with the percept's velocity and the carpet's deceleration;
   a sighting is used once (by `seen` and `age`), a missed one only grows σ; a sighting far
   outside the prediction (the ball was kicked or grabbed) restarts the estimate from it.
-- `PoseFilter`: the robot's own position and heading, each an alpha-beta filter (constant
-  velocity) whose gains are the steady-state Kalman gains for the measured noise.
+- `PoseFilter`: the robot's own position and heading, each a constant-velocity Kalman
+  filter for the measured noise. The robot's own command is its odometry: where it fixes a
+  rate (a robot told to stand stands; one told to walk turns at the rate it was told), the
+  filter predicts with it, averaging samples for as long as the robot stands, and measures
+  the noise from what is left of the step (a turning robot's heading is no noise).
 - `OpponentFilter`: each reported opponent's position, filtered likewise (a noisy report
   would put an opponent on the path of every other kick).
 """
@@ -29,8 +32,8 @@ import statistics
 from collections import deque
 from dataclasses import dataclass
 
-from bus.messages import BallPercept, RobotReport
-from field_sim.geometry import BALL_DECELERATION, CONTROL_PERIOD, wrap_angle
+from bus.messages import BallPercept, MotorCommand, RobotReport
+from field_sim.geometry import BALL_DECELERATION, CONTROL_PERIOD, MAX_TURN_RATE, wrap_angle
 
 Point = tuple[float, float]
 
@@ -45,6 +48,11 @@ BALL_GATE = 4.0
 # Unmodelled acceleration of the robot: mm/s² and rad/s².
 ROBOT_ACCELERATION = 600.0
 ROBOT_ANGULAR_ACCELERATION = 10.0
+# What still moves a robot that stands (pushes by others): mm per √s, rad per √s.
+STILL_DRIFT = 30.0
+STILL_TURN_DRIFT = 0.05
+# A track's first rate is unknown within about this (mm/s or rad/s: a loose prior).
+_INITIAL_RATE_SPREAD = 500.0
 # A sample is regular (usable for the noise level) when it follows the last one by about
 # one control period.
 _REGULAR = (0.5 * CONTROL_PERIOD, 1.5 * CONTROL_PERIOD)
@@ -69,6 +77,12 @@ class NoiseLevel:
         self._last.clear()
         self._residuals.clear()
         self._sigma = 0.0
+
+    def add_residual(self, residual: float) -> None:
+        """A difference known to be noise alone, as `add` makes them (of the scale of a
+        second difference: √6σ per axis for white noise of σ)."""
+        self._residuals.append(residual)
+        self._sigma = self._measure()
 
     def add(self, time: float, sample: tuple[float, ...]) -> None:
         if self._last and not _REGULAR[0] <= time - self._last[-1][0] <= _REGULAR[1]:
@@ -172,90 +186,154 @@ class PoseEstimate:
     heading_sigma: float  # rad
 
 
-class _AlphaBeta:
-    """A constant-velocity alpha-beta filter of one quantity (1 or 2 axes)."""
+class _Track:
+    """A constant-velocity Kalman filter of one quantity (1 or 2 independent axes).
 
-    def __init__(self, noise: NoiseLevel, acceleration: float, angular: bool = False) -> None:
+    Moving, the velocity is unknown and the model allows `acceleration`. Told that the robot
+    stands (it commanded no walk: a grab, a kick, a stop, a turn on the spot), the velocity
+    is known to be nought and only `STILL_DRIFT` of unmodelled motion (a push) is left, so
+    the estimate keeps averaging samples for as long as the robot stands: that is where
+    precision matters, since a grab is decided standing by the ball."""
+
+    def __init__(
+        self,
+        noise: NoiseLevel,
+        acceleration: float,
+        angular: bool = False,
+        *,
+        odometry_only: bool = False,
+    ) -> None:
+        """`odometry_only`: the noise is measured only where the command fixes the rate (a
+        heading's second differences are mostly the turns of a go-to, not noise)."""
         self.noise = noise
         self.acceleration = acceleration
         self.angular = angular
+        self.odometry_only = odometry_only
         self.value: tuple[float, ...] | None = None
+        self._sample: tuple[float, ...] = ()  # the last one
         self.rate: tuple[float, ...] = ()
         self.time = 0.0
         self.sigma = 0.0
+        # The covariance of (value, rate), the same on every axis: [[pp, pv], [pv, vv]].
+        self._pp = self._pv = self._vv = 0.0
 
     def reset(self) -> None:
         self.noise.reset()
         self.value = None
 
-    def update(self, sample: tuple[float, ...], time: float) -> tuple[float, ...]:
-        self.noise.add(time, sample)
-        if self.value is None or time - self.time <= 0.0:
+    def update(
+        self, sample: tuple[float, ...], time: float, rate: tuple[float, ...] | None = None
+    ) -> tuple[float, ...]:
+        """The estimate after `sample`; `rate`: the quantity's rate since the last sample,
+        where the robot's own command says it (nought for a robot that stands)."""
+        if rate is None or self.value is None:
+            if not self.odometry_only:
+                self.noise.add(time, sample)
+        elif _REGULAR[0] <= time - self.time <= _REGULAR[1]:
+            # The step the command made is known: what is left of it is noise alone, the
+            # difference of two samples' (√2σ), scaled to the level's second differences.
+            dt = time - self.time
+            step = [
+                wrap_angle(z - v - r * dt) if self.angular else z - v - r * dt
+                for z, v, r in zip(sample, self._sample, rate, strict=True)
+            ]
+            self.noise.add_residual(math.hypot(*step) * math.sqrt(3.0))
+        self._sample = sample
+        noise = self.noise.sigma
+        # No estimate yet, or the noise just appeared: start from the sample.
+        if self.value is None or time - self.time <= 0.0 or (noise > 0.0 and self.sigma == 0.0):
             self.value, self.rate, self.time = sample, tuple(0.0 for _ in sample), time
-            self.sigma = self.noise.sigma
+            self._pp, self._pv, self._vv = noise * noise, 0.0, _INITIAL_RATE_SPREAD**2
+            self.sigma = noise
             return sample
         dt = time - self.time
         self.time = time
-        noise = self.noise.sigma
-        alpha, beta = _gains(self.acceleration * dt * dt / noise) if noise > 0.0 else (1.0, 1.0)
-        predicted = [v + r * dt for v, r in zip(self.value, self.rate, strict=True)]
+        if noise == 0.0:
+            # Exactly the measurement: perfect percepts stay as they are.
+            self.value, self.sigma = sample, 0.0
+            return sample
+        predicted = self._predict(dt, rate)
         residual = [
             wrap_angle(z - p) if self.angular else z - p
             for z, p in zip(sample, predicted, strict=True)
         ]
-        if noise == 0.0:
-            value = sample  # exactly the measurement: perfect percepts stay as they are
-        else:
-            value = tuple(p + alpha * e for p, e in zip(predicted, residual, strict=True))
-            if self.angular:
-                value = tuple(wrap_angle(v) for v in value)
-        self.rate = tuple(r + beta / dt * e for r, e in zip(self.rate, residual, strict=True))
-        self.value = value
-        self.sigma = noise * _steady_sigma(alpha, beta) if noise > 0.0 else 0.0
-        return value
+        innovation = self._pp + noise * noise
+        gain_value, gain_rate = self._pp / innovation, self._pv / innovation
+        value = tuple(p + gain_value * e for p, e in zip(predicted, residual, strict=True))
+        self.value = tuple(wrap_angle(v) for v in value) if self.angular else value
+        self.rate = tuple(r + gain_rate * e for r, e in zip(self.rate, residual, strict=True))
+        self._pp, self._pv, self._vv = (
+            (1.0 - gain_value) * self._pp,
+            (1.0 - gain_value) * self._pv,
+            self._vv - gain_rate * self._pv,
+        )
+        self.sigma = math.sqrt(self._pp)
+        return self.value
 
-
-def _gains(tracking_index: float) -> tuple[float, float]:
-    """The steady-state Kalman gains of an alpha-beta filter (Kalata's tracking index)."""
-    lam = tracking_index
-    r = (4.0 + lam - math.sqrt(8.0 * lam + lam * lam)) / 4.0
-    alpha = 1.0 - r * r
-    beta = 2.0 * (2.0 - alpha) - 4.0 * math.sqrt(1.0 - alpha)
-    return alpha, beta
-
-
-def _steady_sigma(alpha: float, beta: float) -> float:
-    """The filtered position's σ per unit of measurement σ, in the steady state."""
-    ratio = (2.0 * alpha * alpha + beta * (2.0 - 3.0 * alpha)) / (
-        alpha * (4.0 - beta - 2.0 * alpha)
-    )
-    return math.sqrt(max(0.0, ratio))
+    def _predict(self, dt: float, rate: tuple[float, ...] | None) -> tuple[float, ...]:
+        """The value `dt` on, the covariance moved on with it."""
+        assert self.value is not None
+        if rate is not None:
+            self.rate = rate
+            drift = STILL_TURN_DRIFT if self.angular else STILL_DRIFT
+            self._pp, self._pv, self._vv = self._pp + drift * drift * dt, 0.0, 0.0
+            return tuple(v + r * dt for v, r in zip(self.value, rate, strict=True))
+        q = self.acceleration * self.acceleration
+        pp, pv, vv = self._pp, self._pv, self._vv
+        self._pp = pp + 2.0 * dt * pv + dt * dt * vv + q * dt**4 / 4.0
+        self._pv = pv + dt * vv + q * dt**3 / 2.0
+        self._vv = vv + q * dt * dt
+        return tuple(v + r * dt for v, r in zip(self.value, self.rate, strict=True))
 
 
 class PoseFilter:
     def __init__(self) -> None:
-        self._position = _AlphaBeta(
-            NoiseLevel(POSITION_NOISE_FLOOR, _MEDIAN_2D), ROBOT_ACCELERATION
-        )
-        self._heading = _AlphaBeta(
+        self._position = _Track(NoiseLevel(POSITION_NOISE_FLOOR, _MEDIAN_2D), ROBOT_ACCELERATION)
+        self._heading = _Track(
             NoiseLevel(HEADING_NOISE_FLOOR, _MEDIAN_1D, angular=True),
             ROBOT_ANGULAR_ACCELERATION,
             angular=True,
+            odometry_only=True,
         )
 
     def reset(self) -> None:
         self._position.reset()
         self._heading.reset()
 
-    def update(self, pose: tuple[float, float, float], time: float) -> PoseEstimate:
-        x, y = self._position.update((pose[0], pose[1]), time)
-        (theta,) = self._heading.update((pose[2],), time)
+    def update(
+        self, pose: tuple[float, float, float], time: float, commanded: MotorCommand | None = None
+    ) -> PoseEstimate:
+        """The estimate after this tick's sample of the robot's own pose; `commanded`: the
+        robot's command since the last sample (its odometry: what it says of the motion)."""
+        moved, turned = _odometry(commanded)
+        x, y = self._position.update((pose[0], pose[1]), time, moved)
+        (theta,) = self._heading.update((pose[2],), time, turned)
         return PoseEstimate((x, y, theta), self._position.sigma, self._heading.sigma)
+
+
+# Commands the world performs standing.
+_STANDING = frozenset({"grab", "release", "kick", "stop"})
+
+
+def _odometry(
+    command: MotorCommand | None,
+) -> tuple[tuple[float, float] | None, tuple[float] | None]:
+    """The position's and the heading's rates that `command` makes, where it fixes them: a
+    robot told to stand stands, one told to walk at rates turns at its (clipped) turn rate
+    and, walking nowhere, keeps its place; a go-to's rates are the world's."""
+    if command is None:
+        return None, None
+    if command.action in _STANDING:
+        return (0.0, 0.0), (0.0,)
+    if command.action != "walk":
+        return None, None
+    turn = (min(max(command.omega, -MAX_TURN_RATE), MAX_TURN_RATE),)
+    return ((0.0, 0.0) if command.vx == 0.0 and command.vy == 0.0 else None), turn
 
 
 class OpponentFilter:
     def __init__(self) -> None:
-        self._tracks: dict[str, _AlphaBeta] = {}
+        self._tracks: dict[str, _Track] = {}
 
     def reset(self) -> None:
         self._tracks.clear()
@@ -267,7 +345,7 @@ class OpponentFilter:
             track = self._tracks.get(report.name)
             if track is None:
                 noise = NoiseLevel(POSITION_NOISE_FLOOR, _MEDIAN_2D)
-                track = self._tracks[report.name] = _AlphaBeta(noise, ROBOT_ACCELERATION)
+                track = self._tracks[report.name] = _Track(noise, ROBOT_ACCELERATION)
             x, y = track.update((report.x, report.y), time)
             positions.append((x, y))
         return positions

@@ -14,12 +14,15 @@ from field_sim.geometry import (
     BALL_DECELERATION,
     BALL_HOLDING_LIMIT,
     BALL_RADIUS,
+    CARPET_HALF_X,
+    CARPET_HALF_Y,
     FIELD_HALF_X,
     FIELD_HALF_Y,
     GOAL_HALF_WIDTH,
     GRAB_REACH,
     HOLD_DISTANCE,
     KICKS,
+    ROBOT_LENGTH,
     ROBOT_WIDTH,
     Goal,
     attack_sign,
@@ -38,6 +41,9 @@ AIM_TOLERANCE = 0.04
 GRAB_DISTANCE = GRAB_REACH * 0.85
 # Approaching from the wrong side, first go round to this far behind the ball.
 BEHIND_MARGIN = 260.0
+# A robot's centre stays this far inside the carpet's edge (a wall): half its length and a
+# little, so that it can stand there whichever way it faces.
+WALL_CLEARANCE = ROBOT_LENGTH / 2 + 50.0
 TURN_GAIN = 3.0
 MIN_TURN_RATE = 0.3
 # A robot holding the ball kicks once it has held it this long, aimed or not: the league's
@@ -153,9 +159,25 @@ def clamp_to_field(point: Point, margin: float = 100.0) -> Point:
     )
 
 
+def reachable(point: Point) -> bool:
+    """A robot's centre can be at `point` (it is not in or behind the carpet's wall)."""
+    return (
+        abs(point[0]) <= CARPET_HALF_X - WALL_CLEARANCE
+        and abs(point[1]) <= CARPET_HALF_Y - WALL_CLEARANCE
+    )
+
+
+def within_reach(point: Point) -> Point:
+    """The nearest point to `point` that a robot's centre can reach."""
+    limit_x, limit_y = CARPET_HALF_X - WALL_CLEARANCE, CARPET_HALF_Y - WALL_CLEARANCE
+    return (max(-limit_x, min(limit_x, point[0])), max(-limit_y, min(limit_y, point[1])))
+
+
 def go_to(view: View, target: Point, heading: float | None = None) -> MotorCommand:
     """Walk to `target`, ending with `heading` (default: facing the ball), as seen from the
-    pose the robot believes it has (`View.command`)."""
+    pose the robot believes it has (`View.command`). A target in or behind the wall is
+    taken to the nearest point before it: a robot pressing on a wall never gets there."""
+    target = within_reach(target)
     if heading is None:
         heading = heading_to(target, view.ball) if math.dist(target, view.ball) > 1 else 0.0
     return view.command("goto", target=(target[0], target[1], heading))
@@ -186,16 +208,21 @@ def hold_point(view: View) -> Point:
 
 
 def get_ball(view: View, heading: float) -> MotorCommand:
-    """Come at the ball from behind along `heading`, then grab it (retrying after a slip)."""
+    """Come at the ball from behind along `heading`, then grab it (retrying after a slip).
+    A ball by the wall whose far side along `heading` no robot can reach is come at from
+    where the robot is (it turns with the ball afterwards)."""
     if view.holding:
         return turn_to(view, heading)
     if math.dist(hold_point(view), view.ball) <= GRAB_DISTANCE:
         return view.command("grab")
     bx, by = view.ball
     ux, uy = math.cos(heading), math.sin(heading)
+    reach = HOLD_DISTANCE + BEHIND_MARGIN
+    if not reachable((bx - reach * ux, by - reach * uy)) and view.distance_to(view.ball) > 1.0:
+        heading = heading_to(view.position, view.ball)
+        ux, uy = math.cos(heading), math.sin(heading)
     along = (view.pose[0] - bx) * ux + (view.pose[1] - by) * uy  # < 0: behind the ball
     if along > -0.8 * HOLD_DISTANCE:
-        reach = HOLD_DISTANCE + BEHIND_MARGIN
         behind = (bx - reach * ux, by - reach * uy)
         return go_to(view, detour(view, behind, view.ball), heading)
     return go_to(view, (bx - HOLD_DISTANCE * ux, by - HOLD_DISTANCE * uy), heading)
@@ -215,10 +242,15 @@ def detour(view: View, target: Point, obstacle: Point) -> Point:
     if 0 < u < length and abs(v) < HOLD_DISTANCE + 60:
         side = -1.0 if v > 0 else 1.0
         nx, ny = -dy / length, dx / length
-        return (
-            obstacle[0] + side * nx * (HOLD_DISTANCE + 120),
-            obstacle[1] + side * ny * (HOLD_DISTANCE + 120),
-        )
+        waypoints = [
+            (
+                obstacle[0] + s * nx * (HOLD_DISTANCE + 120),
+                obstacle[1] + s * ny * (HOLD_DISTANCE + 120),
+            )
+            for s in (side, -side)
+        ]
+        # Round the side away from the robot's offset, unless a wall is there.
+        return next((w for w in waypoints if reachable(w)), waypoints[0])
     return target
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from agents.estimate import BallFilter, NoiseLevel, OpponentFilter, PoseFilter
-from bus.messages import Abort, BallPercept, RobotReport
+from bus.messages import Abort, BallPercept, MotorCommand, RobotReport
 from field_sim.geometry import wrap_angle
 from tests.agents.harness import Team
 
@@ -96,6 +96,14 @@ def test_a_kicked_ball_is_followed_at_once_not_smoothed_away() -> None:
     assert estimate.position == (1500.0, 0.0)
 
 
+def stop(tick: int) -> MotorCommand:
+    return MotorCommand("attack-1", tick * DT, tick, "stop")
+
+
+def turn(tick: int, omega: float) -> MotorCommand:
+    return MotorCommand("attack-1", tick * DT, tick, "walk", omega=omega)
+
+
 def test_a_noisy_still_pose_is_smoothed_and_its_heading_wraps() -> None:
     rng = np.random.default_rng(11)
     pose = PoseFilter()
@@ -103,13 +111,51 @@ def test_a_noisy_still_pose_is_smoothed_and_its_heading_wraps() -> None:
     for tick in range(200):
         dx, dy = rng.normal(0.0, 250.0, 2)
         theta = wrap_angle(math.pi + rng.normal(0.0, 0.1))
-        estimate = pose.update((dx, dy, theta), tick * DT)
+        estimate = pose.update((dx, dy, theta), tick * DT, stop(tick - 1) if tick else None)
         if tick >= 50:
             errors.append(math.hypot(*estimate.pose[:2]))
             headings.append(abs(wrap_angle(estimate.pose[2] - math.pi)))
     assert math.sqrt(np.mean(np.square(errors)) / 2.0) < 250.0 / 2.0
     # One raw sample is off by 0.08 rad on average; across the seam by 2π if it did not wrap.
     assert max(headings) < 0.3 and np.mean(headings) < 0.065
+
+
+def test_a_turning_robots_heading_is_no_noise_it_is_passed_through_exactly() -> None:
+    # Turning on the spot at a rate that changes every tick (as a turn to the ball does):
+    # the heading's second differences are large, but the command says the turn.
+    pose = PoseFilter()
+    theta, omega = 0.0, 0.0
+    for tick in range(60):
+        estimate = pose.update((100.0, 200.0, theta), tick * DT, turn(tick - 1, omega))
+        assert estimate.pose == (100.0, 200.0, theta) and estimate.heading_sigma == 0.0
+        omega = 2.0 * math.sin(0.7 * tick)  # rad/s, within the turn limit
+        theta = wrap_angle(theta + omega * DT)
+
+
+def _standing_error(commanded: bool, seed: int) -> tuple[float, float]:
+    """The position error and σ after 2 s of walking then 1 s standing, 100 mm of noise."""
+    rng = np.random.default_rng(seed)
+    pose = PoseFilter()
+    estimate = None
+    for tick in range(30):
+        x = min(tick, 20) * 30.0  # walks 600 mm at 300 mm/s, then stands
+        command = stop(tick - 1) if commanded and tick > 20 else None
+        sample = (x + rng.normal(0.0, 100.0), rng.normal(0.0, 100.0), 0.0)
+        estimate = pose.update(sample, tick * DT, command)
+    assert estimate is not None
+    return math.dist(estimate.pose[:2], (600.0, 0.0)), estimate.sigma
+
+
+def test_a_robot_that_says_it_stands_knows_where_it_stands_better_each_tick() -> None:
+    told = [_standing_error(True, seed) for seed in range(200)]
+    guessed = [_standing_error(False, seed) for seed in range(200)]
+    rms_told = math.sqrt(np.mean([e * e for e, _ in told]) / 2.0)
+    rms_guessed = math.sqrt(np.mean([e * e for e, _ in guessed]) / 2.0)
+    assert rms_told < 0.75 * rms_guessed
+    # Its σ says so, and stays honest (within a factor of 1.5 of the error it makes).
+    sigma_told = float(np.mean([s for _, s in told]))
+    assert sigma_told < float(np.mean([s for _, s in guessed]))
+    assert 1 / 1.5 < sigma_told / rms_told < 1.5
 
 
 def test_opponents_are_filtered_one_by_one_and_exact_without_noise() -> None:

@@ -386,3 +386,40 @@ def test_the_pause_lease_is_the_zenoh_sessions() -> None:
     from bus.zenoh_transport import LEASE_MS
 
     assert LEASE == LEASE_MS / 1000
+
+
+def _by_the_wall(ball: tuple[float, float], robot: tuple[float, float, float]) -> ScenarioSpec:
+    return ScenarioSpec(
+        name="by the wall",
+        ball=ball,
+        robots=(
+            StartPose("attack-1", -2000.0, 1200.0, 0.0),
+            StartPose("attack-2", *robot),
+            StartPose("defend-1", 0.0, 1500.0, 3.14159),
+            StartPose("defend-2", 2650.0, 0.0, 3.14159),
+        ),
+    )
+
+
+@pytest.mark.parametrize(
+    ("ball", "robot"),
+    [
+        # Seed 197 of scenario 3 once ended here after 300 s: the ball by the side line,
+        # behind a robot pressed on the wall by its way round to the ball's far side.
+        ((826.0, -1676.0), (925.0, -1832.0, 0.73)),
+        # In the corner by the attacked goal: its far side towards the goal is in the wall.
+        ((2600.0, -1750.0), (2300.0, -1500.0, 0.0)),
+    ],
+    ids=["side-line", "corner"],
+)
+@pytest.mark.parametrize("approach", ["cbr", "reactive"])
+def test_a_ball_by_the_wall_is_taken_not_pushed_against(
+    approach: str, ball: tuple[float, float], robot: tuple[float, float, float]
+) -> None:
+    trial = InProcessTrial(_by_the_wall(ball, robot), make_brains(approach), seed=5)
+    for _ in range(200):  # 20 s
+        trial.step()
+        if any(e.kind == "grab" and e.robot.startswith("attack") for e in trial.events):
+            break
+    grabs = [(e.kind, e.robot) for e in trial.events if e.kind in ("grab", "kick")]
+    assert grabs and grabs[0][1].startswith("attack"), grabs
