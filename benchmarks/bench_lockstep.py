@@ -17,6 +17,11 @@ scripted / real is taken in the same run. Beside them, the bare Zenoh round trip
 bytes, no codec) from this process's asyncio loop to an echo process and back: a lockstep
 tick costs at least one such round trip, and twice the hops through the router.
 
+Beside each rate, the CPU a tick costs over every process (this one, the router, the
+simulator, the robots: their user and system time from /proc over the run, divided by the
+ticks it played), the load-independent figure, and its share per process: the two cores
+are shared, so a rate moves with the machine's load, the CPU per tick hardly.
+
 The cost of security, side by side in the same run: everything on an open router, on one
 enforcing credentials and the match's ACL (what `cbrsoccer run` does by default, and the
 headline), and on one with mutual TLS and the ACL (`benchmarks.secured`); the bare round
@@ -32,6 +37,7 @@ import statistics
 import tempfile
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final, Literal
 
@@ -112,7 +118,7 @@ async def _measure(services: Services, router: Router, logs: Path) -> dict[str, 
             if router.variant == "open"
             else []
         )
-        rates = await _lockstep(services, client, keys, router, logs)
+        runs = await _lockstep(services, client, keys, router, logs)
     finally:
         client.close()
     figures: dict[str, Any] = {
@@ -127,11 +133,21 @@ async def _measure(services: Services, router: Router, logs: Path) -> dict[str, 
         "target_ratio": TARGET_RATIO,
     }
     for kind in KINDS:
-        median = statistics.median(rates[kind])
+        rates = [run.ticks_per_second for run in runs[kind]]
+        median = statistics.median(rates)
+        names = sorted({name for run in runs[kind] for name in run.cpu_ms_per_tick})
         figures[kind] = {
-            "ticks_per_second": rates[kind],
+            "ticks_per_second": rates,
             "median_ticks_per_second": median,
             "median_tick_ms": 1000.0 / median,
+            "cpu_ms_per_tick": [sum(run.cpu_ms_per_tick.values()) for run in runs[kind]],
+            "median_cpu_ms_per_tick": statistics.median(
+                sum(run.cpu_ms_per_tick.values()) for run in runs[kind]
+            ),
+            "median_cpu_ms_per_tick_by_process": {
+                name: statistics.median(run.cpu_ms_per_tick.get(name, 0.0) for run in runs[kind])
+                for name in names
+            },
         }
     figures["ratio"] = (
         figures["scripted"]["median_ticks_per_second"] / figures["real"]["median_ticks_per_second"]
@@ -192,12 +208,14 @@ class _Trials:
         self.scenario = load_scenario(SCENARIO)
         self._loop = asyncio.get_running_loop()
         self._want: tuple[Callable[[SimStatus], bool], asyncio.Future[_Stamped]] | None = None
+        self.tick = 0
         client.subscribe(keys.sim_status, self._on_status, SimStatus)
 
     def _on_status(self, _key: str, status: SimStatus) -> None:
         at = time.monotonic()
         if status.trial == self.trial and status.playing:
             self.missed += len(status.missed)
+            self.tick = status.tick
         want = self._want
         if want is not None and want[0](status):
             self._want = None
@@ -227,8 +245,10 @@ class _Trials:
             ),
         )
 
-    async def run(self, seed: int, robots: int) -> float:
-        """One trial from its start: TICKS_PER_RUN ticks' rate (ticks per wall second)."""
+    async def run(self, seed: int, robots: int, labels: dict[int, str]) -> _Run:
+        """One trial from its start: TICKS_PER_RUN ticks' rate (ticks per wall second) and
+        the CPU milliseconds a tick took in each process (`labels`: pid to name; this one is
+        "bench", any other child of it "router")."""
         self.trial += 1
         trial = self.trial
         self.control("reset", seed)
@@ -240,12 +260,47 @@ class _Trials:
         started, first = await self.until(
             lambda s: s.trial == trial and s.playing, f"of trial {trial} playing"
         )
+        cpu_before, tick_before = _cpu_seconds(labels), self.tick
         end = first.tick + TICKS_PER_RUN
         at, status = await self.until(
             lambda s: s.trial == trial and s.tick >= end, f"of trial {trial} at tick {end}"
         )
+        cpu_after, tick_after = _cpu_seconds(labels), self.tick
         self.control("stop")
-        return (status.tick - first.tick) / (at - started)
+        ticks = max(1, tick_after - tick_before)
+        cpu = {
+            name: 1000.0 * (cpu_after[name] - cpu_before.get(name, 0.0)) / ticks
+            for name in cpu_after
+        }
+        return _Run((status.tick - first.tick) / (at - started), cpu)
+
+
+@dataclass(frozen=True)
+class _Run:
+    ticks_per_second: float
+    cpu_ms_per_tick: dict[str, float]
+
+
+_CLOCK_TICK = os.sysconf("SC_CLK_TCK")
+
+
+def _cpu_seconds(labels: dict[int, str]) -> dict[str, float]:
+    """User and system CPU seconds so far of this process and of each child, by label."""
+    seconds = {"bench": time.process_time()}
+    me = os.getpid()
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            # Fields after the command's closing parenthesis: state, ppid, ..., utime, stime.
+            fields = (entry / "stat").read_text().rpartition(")")[2].split()
+        except OSError:
+            continue
+        if int(fields[1]) != me:
+            continue
+        name = labels.get(int(entry.name), "router")
+        seconds[name] = seconds.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / _CLOCK_TICK
+    return seconds
 
 
 _Stamped = tuple[float, SimStatus]
@@ -258,22 +313,23 @@ def _settle(future: asyncio.Future[_Stamped], value: _Stamped) -> None:
 
 async def _lockstep(
     services: Services, client: ZenohTransport, keys: MatchKeys, router: Router, logs: Path
-) -> dict[Kind, list[float]]:
+) -> dict[Kind, list[_Run]]:
     settings = _settings(logs)
     trials = _Trials(client, keys)
     sim = services.start("sim", [*sim_spec(settings, router.endpoint).argv, *router.flags("sim")])
     sim.wait_for("^sim ready")
-    rates: dict[Kind, list[float]] = {kind: [] for kind in KINDS}
+    runs: dict[Kind, list[_Run]] = {kind: [] for kind in KINDS}
     for _ in range(ROUNDS):
         for kind in KINDS:
             robots = _start_robots(services, kind, settings, router)
+            labels = {sim.pid: "sim", **{robot.pid: "robots" for robot in robots}}
             for _ in range(RUNS):
-                rates[kind].append(await trials.run(seed=trials.trial, robots=len(robots)))
+                runs[kind].append(await trials.run(trials.trial, len(robots), labels))
             for robot in robots:
                 robot.stop()
     if trials.missed:
         print(f"warning: {trials.missed} commands missed the step timeout during the runs")
-    return rates
+    return runs
 
 
 def _start_robots(
@@ -319,10 +375,16 @@ def _print(figures: dict[str, Any]) -> None:
         print(f"{f'lockstep ticks/s, {kind} robots':<48}{rate:>10.0f}")
         print(f"{f'lockstep tick (ms), {kind} robots':<48}{1000.0 / rate:>10.2f}")
     print(f"{'ratio scripted / real':<48}{figures['ratio']:>10.2f}")
+    for kind in KINDS:
+        cpu = figures[kind]["median_cpu_ms_per_tick"]
+        print(f"{f'CPU per tick (ms, all processes), {kind} robots':<48}{cpu:>10.2f}")
     if figures["median_round_trip_us"] is not None:
         print(f"{'bare Zenoh round trip (us)':<48}{figures['median_round_trip_us']:>10.0f}")
         print(f"{'bare Zenoh round trip p90 (us)':<48}{figures['p90_round_trip_us']:>10.0f}")
     for kind in KINDS:
         runs = ", ".join(f"{rate:.0f}" for rate in figures[kind]["ticks_per_second"])
         print(f"runs, {kind}: {runs} ticks/s")
+        shares = figures[kind]["median_cpu_ms_per_tick_by_process"]
+        said = ", ".join(f"{name} {ms:.2f}" for name, ms in shares.items())
+        print(f"CPU per tick (ms), {kind}: {said}")
     print(f"target: real >= {TARGET_TICKS_PER_SECOND:.0f} ticks/s, ratio <= {TARGET_RATIO:.1f}")
