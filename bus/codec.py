@@ -9,11 +9,13 @@ raises `DecodeError` with a one-line reason that names the class and the field p
 `Percept.ball.x: expected float, got str`, `Belief.epoch: 18446744073709551615 is outside
 [0, 2147483647]`.
 
-The validators are compiled once per class from its type hints, so decoding costs a dict
-walk and a few type checks. A message is first checked without naming field paths (`FAST`:
-building a path string per field cost as much as the checks); only one that fails is checked
-again, with the paths, for its error message. The registry of types is built from the subclasses of
-`Message`, so a message class added to `bus.messages` is on the wire without more code.
+The validators are compiled once per class from its type hints. A message is first checked
+by one function generated per class from the same hints (`bus.codec_fast`: the checks written
+out inline, the instance made in one step); only one that it does not accept is checked
+again by the validators, with the field paths, for its error message (`FAST` is the path of
+a check that names none: building a path string per field cost as much as the checks).
+The registry of types is built from the subclasses of `Message`, so a message class added
+to `bus.messages` is on the wire without more code.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from typing import Annotated, Any, Final, Literal, get_args, get_origin, get_typ
 
 import msgpack
 
+from bus import codec_fast
 from bus.errors import DecodeError, EncodeError
 from bus.messages import SCHEMA_VERSION, Bound, Message
 
@@ -298,17 +301,8 @@ def _map_encoder(item: _Encoder) -> _Encoder:
 
 
 def _record_encoder(cls: type) -> _Encoder:
-    hints = get_type_hints(cls, include_extras=True)
-    plan = [(f.name, _encoder(hints[f.name])) for f in dataclasses.fields(cls)]
-
-    def encode(value: Any) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for name, convert in plan:
-            field_value = getattr(value, name)
-            out[name] = field_value if convert is None else convert(field_value)
-        return out
-
-    return encode
+    # The map of the fields in their order, each as `_encoder` says (one generated function).
+    return codec_fast.encoder(cls, _encoder)
 
 
 # --- the registry and the public API ----------------------------------------------------
@@ -320,11 +314,17 @@ class _Codec:
     encode: _Encoder
     checks: Mapping[str, _Validator]
     required: tuple[str, ...]
+    # The message from its map (envelope included), or any exception: see `bus.codec_fast`.
+    build: codec_fast.Builder
 
 
 _BY_TYPE: dict[str, _Codec] = {}
 _BY_CLASS: dict[type[Message], _Codec] = {}
 _ENVELOPE = frozenset({"v", "type"})
+
+
+def _reference_only(_body: Any) -> Any:
+    raise codec_fast.Rejected
 
 
 def _subclasses(cls: type[Message]) -> list[type[Message]]:
@@ -344,7 +344,13 @@ def _refresh() -> None:
             other = _BY_TYPE[cls.TYPE].cls.__name__
             raise TypeError(f"{cls.__name__} and {other} both use wire type {cls.TYPE!r}")
         checks, required = _plan(cls)
-        codec = _Codec(cls=cls, encode=_record_encoder(cls), checks=checks, required=required)
+        # A field named like the envelope (none is) would be skipped: the reference only.
+        build = (
+            codec_fast.builder(cls, _validator, FAST, envelope=len(_ENVELOPE))
+            if not _ENVELOPE & checks.keys()
+            else _reference_only
+        )
+        codec = _Codec(cls, _record_encoder(cls), checks, required, build)
         _BY_CLASS[cls] = codec
         _BY_TYPE[cls.TYPE] = codec
 
@@ -432,11 +438,18 @@ def _decode(data: bytes | bytearray | memoryview) -> Message:
         if codec is None:
             raise DecodeError("unknown_type", f"unknown message type {kind!r}")
     try:
-        message: Message = _build(codec.cls, codec.checks, codec.required, body, FAST, _ENVELOPE)
-    except DecodeError:
-        # Again with the field paths, which raises the same error, named.
-        _build(codec.cls, codec.checks, codec.required, body, codec.cls.__name__, _ENVELOPE)
-        raise
+        message: Message = codec.build(body)
+    except Exception:  # whatever it is, the reference validators below say what is wrong
+        return _checked(codec, body)
+    return message
+
+
+def _checked(codec: _Codec, body: dict[Any, Any]) -> Message:
+    """`body` through the reference validators, with the field paths: the message, or the
+    DecodeError naming the field (the fast path's rejections end here)."""
+    message: Message = _build(
+        codec.cls, codec.checks, codec.required, body, codec.cls.__name__, _ENVELOPE
+    )
     return message
 
 
