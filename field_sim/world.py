@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -116,6 +117,7 @@ class FieldSimulator:
         self._last_ball = (0.0, 0.0)
         self._events: list[SimEvent] = []
         self._percepts: dict[str, Percept] = {}
+        self._tick_state: _TickState | None = None
         self._kick_rng = np.random.default_rng(0)
         self._grab_rng = np.random.default_rng(0)
         self._noise_rngs: dict[str, np.random.Generator] = {}
@@ -158,21 +160,14 @@ class FieldSimulator:
         cached = self._percepts.get(robot)
         if cached is not None:
             return cached
-        field = self._require_field()
+        state = self._state()
         me = self._robot(robot)
-        bx, by = field.ball.position
-        bvx, bvy = field.ball.velocity
-        opponents = tuple(
-            RobotReport(other.name, *other.pose())
-            for other in self._robot_order
-            if other.team != me.team
-        )
         view = true_percept(
             robot=robot,
-            pose=me.pose(),
-            ball=(bx, by, bvx, bvy),
+            pose=state.poses[robot],
+            ball=state.ball,
             holding_ball=self._holder is me,
-            opponents=opponents,
+            opponents=state.opponents[me.team],
             tick=self._tick,
             trial=self._trial,
             time=self.time,
@@ -185,11 +180,11 @@ class FieldSimulator:
 
     def frame(self) -> WorldFrame:
         """The true poses and ball at the start of the current tick, compactly (`sim/trace`)."""
-        field = self._require_field()
+        state = self._state()
         poses: list[float] = []
         for robot in self._robot_order:
-            poses.extend(robot.pose())
-        bx, by = field.ball.position
+            poses.extend(state.poses[robot.name])
+        bx, by, _, _ = state.ball
         return WorldFrame(
             sender=SIMULATOR_NAME,
             time=self.time,
@@ -201,6 +196,23 @@ class FieldSimulator:
             holder=self.holder,
             playing=self._in_play,
         )
+
+    def _state(self) -> _TickState:
+        """The bodies' poses at the start of the current tick, read from pymunk once for all
+        the percepts and the frame of the tick."""
+        state = self._tick_state
+        if state is None:
+            field = self._require_field()
+            poses = {robot.name: robot.pose() for robot in self._robot_order}
+            reports = {name: RobotReport(name, *pose) for name, pose in poses.items()}
+            opponents = {
+                team: tuple(reports[r.name] for r in self._robot_order if r.team != team)
+                for team in {robot.team for robot in self._robot_order}
+            }
+            bx, by = field.ball.position
+            bvx, bvy = field.ball.velocity
+            state = self._tick_state = _TickState(poses, (bx, by, bvx, bvy), opponents)
+        return state
 
     def snapshot(self) -> WorldSnapshot:
         field = self._require_field()
@@ -242,6 +254,7 @@ class FieldSimulator:
         self._in_play = True
         self._last_ball = scenario.ball
         self._percepts = {}
+        self._tick_state = None
         self._events = []
         self._emit("reset", x=scenario.ball[0], y=scenario.ball[1], detail=scenario.name)
         return self._take_events()
@@ -256,6 +269,7 @@ class FieldSimulator:
             if problem is not None:
                 raise CommandError(f"command for {name}: {problem}")
         self._percepts = {}
+        self._tick_state = None
         for robot in self._robot_order:
             order = commands.get(robot.name)
             if order is not None:
@@ -498,6 +512,16 @@ class FieldSimulator:
         if self._field is None:
             raise FieldSimError("the world has not been reset to a scenario yet")
         return self._field
+
+
+@dataclass(frozen=True)
+class _TickState:
+    """What the percepts and the frame of one tick are made of: each robot's pose, the ball
+    (x, y, vx, vy), and each team's opponents as reported."""
+
+    poses: dict[str, tuple[float, float, float]]
+    ball: tuple[float, float, float, float]
+    opponents: dict[str, tuple[RobotReport, ...]]
 
 
 def _drive(robot: SimRobot, rate: BodyRates) -> None:

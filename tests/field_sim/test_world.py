@@ -621,3 +621,33 @@ def test_a_failed_grab_is_a_motion_the_robot_must_finish_before_the_next() -> No
     waited = [sim.step({ROBOT: command("grab")}) for _ in range(round(retry / 0.1) - 1)]
     assert waited == [[]] * (round(retry / 0.1) - 1)
     assert [e.detail for e in sim.step({ROBOT: command("grab")})] == ["slipped"]
+
+
+def test_the_percepts_and_the_frame_of_a_tick_tell_the_same_poses() -> None:
+    sim = FieldSimulator()
+    sim.reset(load_scenario("3"), 4)
+    walk = {
+        name: MotorCommand(sender=name, time=0.0, tick=0, action="walk", vx=120.0, omega=0.4)
+        for name in sim.robots
+    }
+    for _ in range(3):
+        sim.step(walk)
+    frame = sim.frame()
+    truth = {
+        name: frame.poses[3 * index : 3 * index + 3] for index, name in enumerate(frame.robots)
+    }
+    for name in sim.robots:
+        percept = sim.percept(name)
+        assert percept.pose == truth[name]
+        assert {(r.name, r.x, r.y, r.theta) for r in percept.opponents} == {
+            (other, *truth[other])
+            for other in sim.robots
+            if other.split("-")[0] != name.split("-")[0]
+        }
+        assert (percept.ball.x, percept.ball.y) == frame.ball
+    sim.step(walk)
+    moved = sim.frame()
+    assert moved.tick == frame.tick + 1
+    first = moved.robots.index("attack-1")
+    now, before = moved.poses[3 * first : 3 * first + 3], frame.poses[3 * first : 3 * first + 3]
+    assert sim.percept("attack-1").pose == now != before
