@@ -404,6 +404,12 @@ class CBRAttacker:
             ball.velocity,
             ball.seen,
             percept.holding_ball,
+            grab_missed=(
+                self._commanded is not None
+                and self._commanded.action == "grab"
+                and not percept.holding_ball
+                and pose.sigma + ball.sigma > 0.0
+            ),
         )
         return self._view
 

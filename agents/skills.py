@@ -39,6 +39,8 @@ HEADING_TOLERANCE = 0.12
 AIM_TOLERANCE = 0.04
 # A grab is tried once the ball is this near the hold point (the world allows GRAB_REACH).
 GRAB_DISTANCE = GRAB_REACH * 0.85
+# After a grab that missed, the robot walks in at this speed for a tick (mm/s).
+GRAB_STEP_SPEED = 250.0
 # Approaching from the wrong side, first go round to this far behind the ball.
 BEHIND_MARGIN = 260.0
 # A robot's centre stays this far inside the carpet's edge (a wall): half its length and a
@@ -69,6 +71,9 @@ class View:
     ball_velocity: Point
     ball_seen: bool
     holding: bool
+    # The robot tried a grab last tick, does not hold the ball, and its estimates are
+    # uncertain: the ball is most likely farther than it seems (`get_ball` steps in).
+    grab_missed: bool = False
 
     @staticmethod
     def of(percept: Percept) -> View:
@@ -213,7 +218,12 @@ def get_ball(view: View, heading: float) -> MotorCommand:
     where the robot is (it turns with the ball afterwards)."""
     if view.holding:
         return turn_to(view, heading)
-    if math.dist(hold_point(view), view.ball) <= GRAB_DISTANCE:
+    near = math.dist(hold_point(view), view.ball) <= GRAB_DISTANCE
+    if near and view.grab_missed:
+        # Grabbed at air: a step forward, then try again (another grab from where it
+        # stands would miss the same way, its estimate of the ball hardly moving).
+        return view.command("walk", vx=GRAB_STEP_SPEED)
+    if near:
         return view.command("grab")
     bx, by = view.ball
     ux, uy = math.cos(heading), math.sin(heading)

@@ -91,3 +91,19 @@ def test_the_cbr_attacker_goes_from_its_filtered_pose_not_the_percept() -> None:
     assert command.action == "goto"
     assert command.believed == belief.pose
     assert math.dist(belief.pose[:2], seen[:2]) > 50.0  # the filter, not the last percept
+
+
+@pytest.mark.parametrize(
+    ("missed", "action"),
+    [(False, "grab"), (True, "walk")],
+    ids=["first-try", "after-a-miss"],
+)
+def test_a_grab_that_missed_is_followed_by_a_step_in_not_the_same_grab(
+    missed: bool, action: str
+) -> None:
+    # The ball seems 40 mm in front of the hold point: in reach, if the estimate is right.
+    near = view(pose=(0.0, 0.0, 0.0), ball=(skills.HOLD_DISTANCE + 40.0, 0.0))
+    command = skills.get_ball(replace(near, grab_missed=missed), 0.0)
+    assert command.action == action
+    if missed:
+        assert (command.vx, command.vy, command.omega) == (skills.GRAB_STEP_SPEED, 0.0, 0.0)
