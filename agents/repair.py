@@ -19,6 +19,10 @@ next belief that gets through:
   belief that confirms is itself lost as often as the message, so silence counts too: once
   `CONFIRM_WITHIN` has passed since the message went out, each tick in which the latest
   belief still lacks it sends it again (a lost confirmation costs one needless copy).
+- Copies. The case, which no belief can stand for, is published in `CASE_COPIES` copies
+  each time it goes out (`agents.robot_core`): a robot that lacks it plays out of step
+  with its case until a copy lands, and two copies a send make that wait rare enough that
+  30 % loss no longer leaves a robot out of step for more than 300 ms.
 """
 
 from __future__ import annotations
@@ -41,6 +45,11 @@ from bus.messages import (
 # Simulated seconds after which a message that no belief has confirmed counts as lost: the
 # receiver's next belief (one control period) and one for its way back.
 CONFIRM_WITHIN: Final = 0.2 - 1e-6
+# The case goes out in this many copies each time it is published (`RobotCore`): it is the
+# one message no belief can stand for, sent about three times a trial, and a robot without
+# it stands out of step with its case until a copy lands (at 30 % loss one case in 37 is
+# lost three sends running; two copies a send make that one in 1 400).
+CASE_COPIES: Final = 2
 
 
 def implied_by(belief: Belief) -> list[CoordinationMessage]:

@@ -33,6 +33,7 @@ from typing import ParamSpec, TypeVar
 
 from agents.brain import Brain
 from agents.milestones import Milestones
+from agents.repair import CASE_COPIES
 from agents.spec import RobotSpec
 from bus import strict
 from bus.errors import EncodeError, KeyExprError
@@ -40,6 +41,7 @@ from bus.keys import NOT_APPLICABLE, AliveKey, MatchKeys
 from bus.membership import Membership
 from bus.messages import (
     Belief,
+    CaseAssigned,
     CoordinationMessage,
     Message,
     MotorCommand,
@@ -271,7 +273,8 @@ class RobotCore:
             if isinstance(message, CoordinationMessage):
                 message = _stamped(message, self.incarnation)
             self.milestones.sent(message)
-            self._publish(self._coord_key, message)
+            for _ in range(CASE_COPIES if isinstance(message, CaseAssigned) else 1):
+                self._publish(self._coord_key, message)
 
     def _publish(self, key: str, message: Message) -> bool:
         """Publish, or drop (logged once) a message the codec cannot carry: a brain's bug."""

@@ -14,8 +14,17 @@ from agents.robot_core import RobotCore
 from agents.spec import RobotSpec
 from bus.keys import MatchKeys
 from bus.memory import MemoryBus
-from bus.messages import Belief, CoordinatorElected, Message, MotorCommand, Percept, Team
+from bus.messages import (
+    Belief,
+    CaseAssigned,
+    CoordinatorElected,
+    Message,
+    MotorCommand,
+    Percept,
+    Team,
+)
 from bus.timeline import ListTimeline, TimelineEntry
+from bus.transport import M, MessageHandler, Subscription, Transport
 from cbr.fast import FastRetriever
 from tests.agents.harness import case_base, percept
 
@@ -84,6 +93,9 @@ def test_a_short_cbr_exchange_is_recorded_entry_by_entry() -> None:
         ("state", "attack-2", 2, "INITIAL", (1, "attack-1")),
         ("recv", "attack-2", 2, "case", (1, "attack-1")),
         ("state", "attack-2", 2, "ADAPT", (1, "attack-1")),
+        # The case goes out in two copies (agents.repair.CASE_COPIES): the second changes
+        # nothing.
+        ("recv", "attack-2", 2, "case", (1, "attack-1")),
         ("recv", "attack-2", 2, "ready", (1, "attack-1")),
         ("state", "attack-2", 2, "EXECUTE", (1, "attack-1")),
     ]
@@ -125,9 +137,55 @@ def test_a_short_cbr_exchange_is_recorded_entry_by_entry() -> None:
         ("Belief", "inc-1"),
         ("CoordinatorElected", "inc-1"),
         ("CaseAssigned", "inc-1"),
+        ("CaseAssigned", "inc-1"),  # its second copy
         ("Ready", "inc-1"),
         ("Belief", "inc-1"),
     ]
+
+
+class LosingFirstCase:
+    """`inner`, losing the first copy of the first case delivered to its robot."""
+
+    def __init__(self, inner: Transport) -> None:
+        self.inner = inner
+        self.lost: list[Message] = []
+
+    def subscribe(self, key_expr: str, handler: MessageHandler[M], expect: type[M]) -> Subscription:
+        def receive(key: str, message: M) -> None:
+            if isinstance(message, CaseAssigned) and not self.lost:
+                self.lost.append(message)
+                return
+            handler(key, message)
+
+        return self.inner.subscribe(key_expr, receive, expect)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+
+def test_a_case_goes_out_in_two_copies_so_one_lost_copy_costs_no_tick() -> None:
+    hand, timeline = HandBus(), ListTimeline()
+    base = case_base()
+    engine = FastRetriever(base)
+    a = core(hand, 1, CBRAttacker("attack-1", base, engine), timeline)
+    losing = LosingFirstCase(hand.bus.transport("attack-2"))
+    b = RobotCore(
+        spec(2), CBRAttacker("attack-2", base, engine), losing, "inc-2", timeline=timeline
+    )
+    b.start()
+    hand.drain()
+    poses = {"attack-1": (-200.0, 0.0, 0.0), "attack-2": (300.0, 900.0, 0.0)}
+    for tick in (1, 2):
+        for robot in (a, b):
+            robot.answer(percept(robot.name, poses[robot.name], (0.0, 0.0), tick=tick))
+        hand.drain()
+    assert len(losing.lost) == 1
+    sends = [e for e in timeline.entries if e.kind == "send" and e.data["type"] == "case"]
+    assert len(sends) == 1  # one case sent, in two copies
+    brain = b.brain
+    assert isinstance(brain, CBRAttacker)
+    assert brain.state == "EXECUTE" and brain.reuse is not None
+    assert brain.reuse.fence == (1, "attack-1")
 
 
 class Failing:
