@@ -24,7 +24,8 @@ is full the sample is dropped and counted (`queue_full`): a slow loop must never
 Zenoh's threads, which would stall every session sharing the router link. `inline=True`
 skips the loop: the handlers run on Zenoh's threads, one at a time in arrival order
 (`bus.inline.InlineInbox`), for processes whose handlers are short and that say where
-their own code must not run beside a handler (`hold`).
+their own code must not run beside a handler (`hold`); such a process's Zenoh has one
+thread, which also reads and writes the link (`INLINE_RUNTIME`).
 """
 
 from __future__ import annotations
@@ -33,10 +34,11 @@ import asyncio
 import contextlib
 import json
 import logging
+import os
 import re
 import threading
 from collections import Counter, deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, nullcontext
 from typing import Any, Final, Literal, get_args
 
@@ -59,6 +61,21 @@ OPEN_TIMEOUT_MS = 2000
 # The pace of connection attempts: at start-up (with a connect timeout) and on reconnection.
 CONNECT_RETRY = "{period_init_ms: 50, period_max_ms: 500, period_increase_factor: 2}"
 DEFAULT_MAX_PENDING = 4096
+# The threads of Zenoh in a process whose handlers run inline (the simulator, the robots):
+# one worker that reads the link, runs the callbacks and so the handlers, and writes what
+# they publish once they return. Zenoh's default spreads a session over two reading
+# threads, a writing one and two for the API, so each message in or out woke a thread on
+# the other core (a futex, and on this 2-core VM an interrupt between the cores): in
+# lockstep a quarter of the CPU of a tick (benchmarks/bench_lockstep.py: 3.5 ms a tick over
+# all processes, 2.6 with this). A process whose handlers run on its loop (the referee, the
+# watchers) and the router keep the default: their callbacks wait for the GIL behind the
+# loop, and the router is the one a stopped peer's full link makes wait (bus.qos), which
+# must not hold up its reading of the other links. Zenoh reads `ZENOH_RUNTIME` once, when
+# the process opens its first session (so the first one decides); one set in the
+# environment wins.
+INLINE_RUNTIME: Final = (
+    "(rx: (handover: app), tx: (handover: app), acc: (handover: app), app: (worker_threads: 1))"
+)
 
 log = logging.getLogger("bus")
 
@@ -151,6 +168,20 @@ def _tls(files: TlsFiles, side: Literal["listen", "connect"]) -> dict[str, Any]:
         f"{side}_private_key": files.key,
         "enable_mtls": True,
     }
+
+
+@contextlib.contextmanager
+def _runtime(layout: str | None) -> Iterator[None]:
+    """`ZENOH_RUNTIME` set to `layout` (unless the environment sets it) for the opening of a
+    session only: the processes this one starts (routers too) keep their own default."""
+    if layout is None or "ZENOH_RUNTIME" in os.environ:
+        yield
+        return
+    os.environ["ZENOH_RUNTIME"] = layout
+    try:
+        yield
+    finally:
+        os.environ.pop("ZENOH_RUNTIME", None)
 
 
 def open_session(config: zenoh.Config, what: str) -> zenoh.Session:
@@ -298,7 +329,8 @@ class ZenohTransport:
         config = session_config(
             mode, connect=(endpoint,), connect_timeout=connect_timeout, security=security
         )
-        session = open_session(config, f"cannot connect to the router at {endpoint}")
+        with _runtime(INLINE_RUNTIME if inline else None):
+            session = open_session(config, f"cannot connect to the router at {endpoint}")
         return cls(
             session,
             loop,
