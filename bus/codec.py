@@ -99,8 +99,11 @@ def _literal(hint: Any) -> _Validator:
     allowed_set = frozenset((type(arg), arg) for arg in allowed)
 
     def validate(value: Any, path: str) -> Any:
-        if (type(value), value) in allowed_set:
-            return value
+        try:
+            if (type(value), value) in allowed_set:
+                return value
+        except TypeError:  # unhashable: a map, which no Literal allows
+            raise _wrong(path, hint, value) from None
         if type(value) not in {type(arg) for arg in allowed}:
             raise _wrong(path, hint, value)
         raise DecodeError("bad_value", f"{path}: {value!r} is not {_describe(hint)}")

@@ -225,6 +225,9 @@ GARBAGE: list[tuple[str, bytes, str, str]] = [
     ("literal-type", _cmd(action=1), "wrong_type",
      "MotorCommand.action: expected one of 'walk', 'goto', 'grab', 'release', 'kick', 'stop', "
      "got int"),
+    ("literal-map", _cmd(action={"x": 1}), "wrong_type",
+     "MotorCommand.action: expected one of 'walk', 'goto', 'grab', 'release', 'kick', 'stop', "
+     "got dict"),
     ("optional-tuple", _cmd(target="x"), "wrong_type",
      "MotorCommand.target: expected tuple[float, float, float] | None, got str"),
     ("tuple-length", _cmd(target=[1.0, 2.0]), "bad_value",
@@ -287,7 +290,8 @@ def test_random_bytes_never_escape_as_another_exception(data: bytes) -> None:
         | INT64
         | FLOATS
         | st.text(max_size=5)
-        | st.lists(FLOATS, max_size=4),
+        | st.lists(FLOATS, max_size=4)
+        | st.dictionaries(st.text(max_size=3), st.booleans(), max_size=2),
     )
 )
 def test_random_maps_never_escape_as_another_exception(body: dict[str, Any]) -> None:
