@@ -410,6 +410,7 @@ class CBRAttacker:
                 and not percept.holding_ball
                 and pose.sigma + ball.sigma > 0.0
             ),
+            opponent_sigma=self.opponent_filter.sigma,
         )
         return self._view
 

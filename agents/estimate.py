@@ -334,13 +334,20 @@ def _odometry(
 class OpponentFilter:
     def __init__(self) -> None:
         self._tracks: dict[str, _Track] = {}
+        self._sigma = 0.0
 
     def reset(self) -> None:
         self._tracks.clear()
 
+    @property
+    def sigma(self) -> float:
+        """The largest σ (mm, per axis) of the opponents reported last."""
+        return self._sigma
+
     def update(self, reports: tuple[RobotReport, ...], time: float) -> list[Point]:
         """The filtered positions of this tick's reported opponents, in report order."""
         positions: list[Point] = []
+        self._sigma = 0.0
         for report in reports:
             track = self._tracks.get(report.name)
             if track is None:
@@ -348,6 +355,7 @@ class OpponentFilter:
                 track = self._tracks[report.name] = _Track(noise, ROBOT_ACCELERATION)
             x, y = track.update((report.x, report.y), time)
             positions.append((x, y))
+            self._sigma = max(self._sigma, track.sigma)
         return positions
 
 

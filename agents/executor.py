@@ -188,7 +188,7 @@ class SequenceExecutor:
         direction, shot = self._kick_direction(view, self.index, opponents)
         if shot:
             pass  # the kick skill aims a shot past the goalie: it is not "in the way"
-        elif _blocked(kick_segment(kind, view.ball, direction), opponents) is not None:
+        elif _blocked(kick_segment(kind, view.ball, direction), opponents, view) is not None:
             return Outcome(skills.stand(view), abort=f"opponent on the path of {action}")
         else:
             short = _short_of_area(view.ball, direction, kind, self.play.defending)
@@ -238,7 +238,8 @@ class SequenceExecutor:
                 continue
             distance = min(max(math.dist(view.ball, aim), PASS_MIN_DISTANCE), PASS_MAX_DISTANCE)
             direction = skills.heading_to(view.ball, aim)
-            if _blocked(kick_segment("pass", view.ball, direction, distance), opponents) is None:
+            lane = kick_segment("pass", view.ball, direction, distance)
+            if _blocked(lane, opponents, view) is None:
                 target = aim
                 break
         else:
@@ -413,8 +414,26 @@ def _behind(target: Point, heading: float) -> Point:
     )
 
 
-def _blocked(segment: Segment, opponents: Sequence[Point]) -> Point | None:
+def _blocked(segment: Segment, opponents: Sequence[Point], view: View) -> Point | None:
+    """The first opponent in the way of `segment` (the paper's Fig. 7 membership), judged
+    beyond the doubt of its estimate: an opponent whose estimate is σ off the line may as well
+    stand σ farther from it, and a case is not given up on noise."""
+    slack = view.opponent_sigma
     for opponent in opponents:
-        if segment.membership(*opponent) > THRESHOLD:
+        if slack <= 0.0:
+            if segment.membership(*opponent) > THRESHOLD:
+                return opponent
+            continue
+        (sx, sy), (ex, ey) = segment.start, segment.end
+        length = math.hypot(ex - sx, ey - sy)
+        if length == 0.0:
+            continue
+        ux, uy = (ex - sx) / length, (ey - sy) / length
+        px, py = opponent[0] - sx, opponent[1] - sy
+        side = -px * uy + py * ux
+        # The same point moved `slack` farther from the line, on its own side.
+        away = math.copysign(abs(side) + slack, side if side != 0.0 else 1.0)
+        moved = (opponent[0] - uy * (away - side), opponent[1] + ux * (away - side))
+        if segment.membership(*moved) > THRESHOLD:
             return opponent
     return None

@@ -74,6 +74,8 @@ class View:
     # The robot tried a grab last tick, does not hold the ball, and its estimates are
     # uncertain: the ball is most likely farther than it seems (`get_ball` steps in).
     grab_missed: bool = False
+    # σ (mm, per axis) of the brain's estimates of the opponents' positions (0: as seen).
+    opponent_sigma: float = 0.0
 
     @staticmethod
     def of(percept: Percept) -> View:
