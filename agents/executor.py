@@ -163,7 +163,9 @@ class SequenceExecutor:
             return Outcome(skills.go_to(view, target))
         if name == "dribble":
             target = self.play.point(float(args[0]), float(args[1]))
-            if math.dist(view.ball, target) <= POSITION_TOLERANCE:
+            if math.dist(view.ball, target) <= POSITION_TOLERANCE or self._held.must_kick(view):
+                # There, or held as long as the league allows: the next action plays the
+                # ball from here (a dribble that went on would have it taken away).
                 return None
             # The ball rides ahead of the robot: walk the robot so the ball reaches target.
             heading = skills.heading_to(view.ball, target)
@@ -172,7 +174,7 @@ class SequenceExecutor:
             if self._shot_follows(self.index):
                 return None  # the shot that follows aims itself
             heading = self._turn_heading(action, view)
-            if skills.facing(view, heading):
+            if skills.facing(view, heading) or (view.holding and self._held.must_kick(view)):
                 return None
             return Outcome(skills.turn_to(view, heading))
         if name == "kick":

@@ -6,10 +6,10 @@ from dataclasses import replace
 
 import pytest
 
-from agents.executor import _blocked
+from agents.executor import Play, SequenceExecutor, _blocked
 from agents.skills import View
-from field_sim.geometry import kick_segment
-from tests.agents.harness import percept
+from field_sim.geometry import HOLD_DISTANCE, kick_segment
+from tests.agents.harness import case_base, percept
 
 LANE = kick_segment("pass", (0.0, 0.0), 0.0, 1500.0)
 # The lane's half width 700 mm along it (the paper's Fig. 7 radius ρ(u)).
@@ -38,3 +38,34 @@ def test_an_opponent_is_in_the_way_only_beyond_the_doubt_of_its_estimate(
     opponent = (700.0, side * RHO)
     found = _blocked(LANE, [opponent], view(sigma * RHO))
     assert (found == opponent) is blocked
+
+
+DRIBBLE_CASE = """
+[[case]]
+id = "carry"
+defending_goal = "yellow"
+ball = [0, 0]
+ball_scope = [700, 500]
+[[case.role]]
+offset = [-200, 0]
+actions = [["get_ball"], ["dribble", 1500, 0], ["kick", "forward"]]
+"""
+
+
+@pytest.mark.parametrize(
+    ("held_for", "action"),
+    [(1.0, "goto"), (2.7, "kick")],
+    ids=["dribbling", "held-as-long-as-allowed"],
+)
+def test_a_dribble_ends_when_the_ball_has_been_held_as_long_as_the_league_allows(
+    held_for: float, action: str
+) -> None:
+    case = case_base(DRIBBLE_CASE)["carry"]
+    play = Play(case, 0, {"attack-1": 0}, (0.0, 0.0), "yellow")
+    executor = SequenceExecutor(play, "attack-1", started=0.0)
+    pose = (-200.0, 0.0, 0.0)
+    mouth = (-200.0 + HOLD_DISTANCE, 0.0)
+    for tick in (10, 10 + round(held_for * 10)):  # grabbed at 1 s, then held `held_for`
+        seen = View.of(percept("attack-1", pose, mouth, tick=tick, holding=True))
+        outcome = executor.step(seen, {}, [])
+    assert outcome.abort is None and outcome.command.action == action
