@@ -2,17 +2,13 @@
 
 "The robots always try to go after the ball as fast as possible and move alone towards the
 attacking goal": the robot nearer a free ball goes for it (the other stands off, so the two
-never fight for it). The robot with the ball says so (its belief's `has_ball`) and plays it
-alone: an opponent within about 40 cm of the ball and in
+never fight for it). The robot with the ball says so (its
+belief's `has_ball`) and plays it alone: an opponent within about 40 cm of the ball and in
 front of it is dodged diagonally, carrying the ball, before the kick; within SHOOTING_RANGE
 of the goal it shoots at the part of the goal mouth the goalie leaves open ("tries to score
 avoiding the goalie ... turning"); farther out it kicks the ball forward, towards the goal
-(Fig. 13a). Whatever the kick, an opponent close to the ball whose body stands across its
-first stretch is turned round ("they try to avoid opponents (turning before kicking, or
-dribbling)", §6): the robot turns to the nearest heading that clears it and, with the
-ball-holding limit upon it, kicks to the side instead of into the opponent. A robot whose
-teammate has the ball backs away from it; each back-up is counted (paper Table 2). Nobody
-plans a pass. The CBR team plays this too whenever it has no case.
+(Fig. 13a). A robot whose teammate has the ball backs away from it; each back-up is counted
+(paper Table 2). Nobody plans a pass. The CBR team plays this too whenever it has no case.
 """
 
 from __future__ import annotations
@@ -25,14 +21,12 @@ from agents import skills
 from agents.skills import Point, View
 from bus.messages import MotorCommand
 from field_sim.geometry import (
-    BALL_RADIUS,
     FIELD_HALF_X,
     FIELD_HALF_Y,
     KICKS,
     Goal,
     in_penalty_area,
     other_goal,
-    wrap_angle,
 )
 
 # Opponents farther from the ball than this are not considered at all.
@@ -41,12 +35,6 @@ OPPONENT_RADIUS = 400.0
 # aiming where the goalie leaves the goal open: a forward kick from there reaches the goal
 # line. Farther out it kicks the ball forward, towards the goal (Fig. 13a).
 SHOOTING_RANGE = KICKS["forward"].distance
-# A kick is blocked when an opponent within OPPONENT_RADIUS of the ball stands across the
-# first BLOCK_LENGTH of its roll; the robot then turns by up to MAX_SIDESTEP, in steps of
-# SIDESTEP, to the nearest heading that passes it.
-BLOCK_LENGTH = 700.0
-SIDESTEP = math.radians(15.0)
-MAX_SIDESTEP = math.radians(90.0)
 DODGE_ANGLE = math.radians(45.0)
 DODGE_STEP = 350.0
 DODGE_TIME = 2.0
@@ -61,16 +49,6 @@ SUPPORT_BEHIND = 500.0
 SUPPORT_ASIDE = 700.0
 # A robot backing up keeps this far from the ball.
 BACK_UP_DISTANCE = 900.0
-
-
-def _blocks(start: Point, heading: float, opponent: Point) -> bool:
-    """Whether `opponent`'s body stands across the first BLOCK_LENGTH of a kick from `start`
-    along `heading`."""
-    ux, uy = math.cos(heading), math.sin(heading)
-    ox, oy = opponent[0] - start[0], opponent[1] - start[1]
-    along = ox * ux + oy * uy
-    side = abs(-ox * uy + oy * ux)
-    return 0.0 < along < BLOCK_LENGTH and side < skills.BODY_HALF_WIDTH + BALL_RADIUS
 
 
 def _stays_in(start: Point, heading: float, distance: float) -> bool:
@@ -121,7 +99,7 @@ class ReactivePlayer:
         the ball without going after it (§6.3.1), to be at hand for the next case."""
         self._held.update(view)
         if view.holding and self._held.must_kick(view):
-            return view.command("kick", kick=self._free_kick(view, opponents))
+            return view.command("kick", kick="forward")
         if view.holding:
             self._backing = False
             return self._attack(view, opponents)
@@ -200,7 +178,7 @@ class ReactivePlayer:
                 and _stays_in(view.ball, dodge.heading, KICKS["forward"].distance)
             ):
                 # Still blocked after the dodge: kick past the opponent along the diagonal.
-                return self._kick(view, opponents, dodge.heading)
+                return skills.aim_and_kick(view, "forward", dodge.heading)
         distance = math.dist(view.ball, goal)
         if distance <= SHOOTING_RANGE or dodge is not None:
             # In range, or out of a dodge: the kick goes at the goal, past the goalie. The
@@ -214,44 +192,7 @@ class ReactivePlayer:
             ]
             aim = skills.shot_target(view.ball, seen, self.defending)
             return skills.aim_and_kick(view, "forward", skills.heading_to(view.ball, aim))
-        return self._kick(view, opponents, to_goal)
-
-    def _kick(self, view: View, opponents: Sequence[Point], heading: float) -> MotorCommand:
-        """A forward kick along `heading`, or along the nearest heading that passes the
-        opponents close to the ball (turning before kicking)."""
-        near = [o for o in opponents if math.dist(o, view.ball) <= OPPONENT_RADIUS]
-        steps = round(MAX_SIDESTEP / SIDESTEP)
-        for step in range(steps + 1):
-            # Of two equal turns, the one nearer the robot's present heading first.
-            turns = sorted(
-                {step * SIDESTEP, -step * SIDESTEP},
-                key=lambda turn: abs(wrap_angle(heading + turn - view.pose[2])),
-            )
-            for turn in turns:
-                candidate = heading + turn
-                clear = not any(_blocks(view.ball, candidate, o) for o in near)
-                stays = _stays_in(view.ball, candidate, KICKS["forward"].distance)
-                if clear and (step == 0 or stays):
-                    return skills.aim_and_kick(view, "forward", candidate)
-        return skills.aim_and_kick(view, "forward", heading)
-
-    def _free_kick(self, view: View, opponents: Sequence[Point]) -> str:
-        """At the ball-holding limit, no time to turn: the kick (forward, else a side one
-        away from the opponent) whose roll passes the opponents close to the ball."""
-        near = [o for o in opponents if math.dist(o, view.ball) <= OPPONENT_RADIUS]
-        goal = skills.goal_centre(self.defending)
-        to_goal = skills.heading_to(view.ball, goal)
-        options = sorted(
-            ("forward", "left", "right"),
-            key=lambda kind: abs(wrap_angle(view.pose[2] + KICKS[kind].angle - to_goal)),
-        )
-        for kind in ["forward", *[k for k in options if k != "forward"]]:
-            direction = view.pose[2] + KICKS[kind].angle
-            if not any(_blocks(view.ball, direction, o) for o in near) and (
-                kind == "forward" or _stays_in(view.ball, direction, KICKS[kind].distance)
-            ):
-                return kind
-        return "forward"
+        return skills.aim_and_kick(view, "forward", to_goal)
 
     def _threat(self, view: View, opponents: Sequence[Point], to_goal: float) -> Point | None:
         """The nearest opponent within OPPONENT_RADIUS of the ball and ahead of it."""

@@ -105,28 +105,6 @@ def test_the_reactive_attacker_kicks_before_the_ball_holding_limit() -> None:
     assert (late.action, late.kick) == ("kick", "forward")
 
 
-def test_at_the_holding_limit_an_opponent_square_in_front_gets_a_side_kick_that_stays_in() -> None:
-    # No time to turn: the kick that passes the opponent; "left" would roll over the side line.
-    player = ReactivePlayer()
-    pose, ball, opponent = (-1700.0, 1000.0, 0.0), (-1507.5, 1000.0), [(-1300.0, 1000.0)]
-    player.act(view(pose, ball, holding=True, tick=1), [], opponent)
-    late = player.act(view(pose, ball, holding=True, tick=1 + 26), [], opponent)
-    assert (late.action, late.kick) == ("kick", "right")
-
-
-def test_a_kick_an_opponent_blocks_turns_to_the_nearest_heading_past_it() -> None:
-    # Out of range, the dodge over (its 2 s spent) and the opponent now on its diagonal: the
-    # robot turns before kicking ("turning before kicking", §6), to the nearest heading whose
-    # first stretch passes the opponent's body, here straight at the goal, which it faces.
-    player = ReactivePlayer()
-    pose, ball = (-1700.0, 0.0, 0.0), (-1507.5, 0.0)
-    start = player.act(view(pose, ball, holding=True, tick=1), [], [(-1250.0, -150.0)])
-    assert start.action == "goto" and start.target[2] == pytest.approx(math.pi / 4)  # type: ignore[index]
-    on_diagonal = (ball[0] + 250.0 * math.cos(math.pi / 4), 250.0 * math.sin(math.pi / 4))
-    late = player.act(view(pose, ball, holding=True, tick=1 + 21), [], [on_diagonal])
-    assert (late.action, late.kick) == ("kick", "forward")
-
-
 def test_an_opponent_within_40cm_ahead_is_dodged_diagonally() -> None:
     player = ReactivePlayer()
     command = player.act(

@@ -32,7 +32,7 @@ def test_dump_prints_the_expanded_case_base() -> None:
     done = cbrsoccer("cases", "dump")
     assert done.returncode == 0, done.stderr
     cases = json.loads(done.stdout)["cases"]
-    assert len(cases) == 160
+    assert len(cases) == 156
     by_id = {c["id"]: c for c in cases}
     assert by_id["paper-fig3~y"] == {
         "id": "paper-fig3~y",
@@ -85,7 +85,7 @@ def test_retrieve_a_list_from_standard_input_with_explain() -> None:
         "candidates": [],
         "explain": second["explain"],
     }
-    assert len(second["explain"]) == 80
+    assert len(second["explain"]) == 78
     tests = {e["id"]: e["test"] for e in first["explain"]}
     assert tests["pass-defender-ahead-midfront"] == "candidate"
     assert tests["fwd-midfront-centre"] == "path"
@@ -129,7 +129,7 @@ def test_a_missing_problem_file_is_one_line(tmp_path: Path) -> None:
 def test_check_passes_on_the_packaged_files() -> None:
     done = cbrsoccer("cases", "check")
     assert done.returncode == 0, done.stderr
-    assert done.stdout == "4 case file(s) valid: 160 cases with their symmetric versions\n"
+    assert done.stdout == "4 case file(s) valid: 156 cases with their symmetric versions\n"
 
 
 def test_check_reports_every_error_and_exits_2(tmp_path: Path) -> None:
