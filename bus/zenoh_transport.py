@@ -253,12 +253,20 @@ class SampleInbox:
 
 
 class _Declared:
-    """A declared subscriber or liveliness token; close() undeclares it, once."""
+    """A declared subscriber or liveliness token; close() undeclares it, once.
 
-    def __init__(self, key: str, undeclare: Callable[[], object]) -> None:
+    A subscriber's is made before the declaration (`declared` binds it after), because Zenoh
+    may call back on its thread before `declare_subscriber` returns: a liveliness
+    subscriber's history, the tokens already there, comes at once."""
+
+    def __init__(self, key: str, undeclare: Callable[[], object] | None = None) -> None:
         self.key = key
         self.closed = False
         self._undeclare = undeclare
+
+    def declared(self, undeclare: Callable[[], object]) -> _Declared:
+        self._undeclare = undeclare
+        return self
 
     @property
     def key_expr(self) -> str:
@@ -269,7 +277,8 @@ class _Declared:
             self.closed = True
             # A ZError here means the session is already gone, and the declaration with it.
             with contextlib.suppress(zenoh.ZError):
-                self._undeclare()
+                if self._undeclare is not None:
+                    self._undeclare()
 
 
 class ZenohTransport:
@@ -387,6 +396,7 @@ class ZenohTransport:
         self._check_open()
         keys.check_key_expr(key_expr)
         dispatch = self._dispatch
+        subscription = _Declared(key_expr)
 
         def deliver(key: str, payload: bytes) -> None:
             if not subscription.closed:
@@ -403,8 +413,7 @@ class ZenohTransport:
         declared = self.session.declare_subscriber(
             key_expr, zenoh.handlers.Callback(on_sample, indirect=False)
         )
-        subscription = _Declared(key_expr, declared.undeclare)
-        self._owned.append(subscription)
+        self._owned.append(subscription.declared(declared.undeclare))
         return subscription
 
     def declare_liveliness(self, key: str) -> _Declared:
@@ -420,6 +429,7 @@ class ZenohTransport:
         self._check_open()
         keys.check_key_expr(key_expr)
         dispatch = self._dispatch
+        subscription = _Declared(key_expr)
 
         def deliver(key: str, alive: bool) -> None:
             if not subscription.closed:
@@ -434,8 +444,7 @@ class ZenohTransport:
         declared = self.session.liveliness().declare_subscriber(
             key_expr, zenoh.handlers.Callback(on_sample, indirect=False), history=history
         )
-        subscription = _Declared(key_expr, declared.undeclare)
-        self._owned.append(subscription)
+        self._owned.append(subscription.declared(declared.undeclare))
         return subscription
 
     def close(self) -> None:

@@ -111,6 +111,34 @@ async def test_liveliness_history_changes_and_close(
     assert await changes.next() == (second.key, False)
 
 
+async def test_an_inline_subscriber_hears_the_tokens_already_there(
+    router: tuple[Service, str],
+) -> None:
+    # Zenoh may deliver a liveliness subscriber's history before `declare_subscriber`
+    # returns, on its own thread: every token already there must reach the handler.
+    _, endpoint = router
+    robot = ZenohTransport.open(endpoint)
+    tokens = {robot.declare_liveliness(K.alive("attack", n, "one")).key for n in (1, 2, 3)}
+    try:
+        for _ in range(10):
+            sim = ZenohTransport.open(endpoint, inline=True)
+            heard: set[str] = set()
+            all_there = threading.Event()
+
+            def on_change(
+                key: str, alive: bool, heard: set[str] = heard, done: threading.Event = all_there
+            ) -> None:
+                heard.add(key)
+                if heard == tokens:
+                    done.set()
+
+            sim.subscribe_liveliness(K.alive_all(), on_change)
+            assert await asyncio.to_thread(all_there.wait, WAIT), heard
+            sim.close()
+    finally:
+        robot.close()
+
+
 async def test_a_closed_transport_counts_what_it_is_asked_to_publish(
     router: tuple[Service, str],
 ) -> None:
