@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Final
 
@@ -24,6 +25,8 @@ from field_sim.geometry import (
     FIELD_HALF_Y,
     GOAL_HALF_WIDTH,
     HOLD_DISTANCE,
+    KICKS,
+    PASS_MAX_DISTANCE,
     PENALTY_DEPTH,
     PENALTY_HALF_WIDTH,
     Goal,
@@ -31,9 +34,11 @@ from field_sim.geometry import (
 )
 from field_sim.profile import (
     Clearing,
+    ClearLength,
     DefenderRules,
     DefenderStance,
     GoalieRules,
+    PressedClearing,
     Stance,
     default_profile,
 )
@@ -48,6 +53,8 @@ CLEARING_ANGLE: Final[dict[Clearing, float]] = {
     "wide": math.pi / 4,
     "side_line": math.pi / 2,
 }
+# A clearance out of the region ("zone") rolls this much past the region's edge.
+CLEAR_MARGIN: Final = 300.0
 
 
 @dataclass(frozen=True)
@@ -145,6 +152,9 @@ class RegionKeeper:
         reach_out: float = 0.0,
         reaction: float = 0.0,
         wide_angle: float = CLEARING_ANGLE["wide"],
+        clear_length: ClearLength = "forward",
+        pressed: PressedClearing = "same",
+        press_distance: float = 0.0,
     ) -> None:
         """`reach_out`: it also plays a ball this far outside its region (its body stays
         in; its chest reaches over the line). `reaction`: it decides where to go from the
@@ -158,18 +168,48 @@ class RegionKeeper:
         self.reach_out = reach_out
         self.reaction = reaction
         self.wide_angle = wide_angle
+        self.clear_length = clear_length
+        self.pressed = pressed
+        self.press_distance = press_distance
         self._held = skills.HoldClock()
         # The ball as it was seen, for the reaction delay: (time, position, velocity).
         self._seen: deque[tuple[float, Point, Point]] = deque()
 
-    def clearing(self, ball: Point) -> float:
-        """The direction it clears the ball at `ball` in."""
+    def clearing(self, ball: Point, opponents: Sequence[Point] = ()) -> float:
+        """The direction it clears the ball at `ball` in: its `clear` policy, or `pressed`
+        with an opponent within `press_distance` of the ball."""
         upfield = skills.heading_to(ball, skills.goal_centre(self.defending))
         side = 1.0 if ball[1] >= 0.0 else -1.0
+        policy: Clearing = self.clear
+        if self.pressed != "same" and any(
+            math.dist(o, ball) <= self.press_distance for o in opponents
+        ):
+            policy = self.pressed
         # Turn from the line upfield towards the side line the ball is nearer.
-        angle = self.wide_angle if self.clear == "wide" else CLEARING_ANGLE[self.clear]
+        angle = self.wide_angle if policy == "wide" else CLEARING_ANGLE[policy]
         turn = angle * side * math.copysign(1.0, math.cos(upfield))
         return upfield + turn
+
+    def clearance(self, ball: Point, direction: float) -> float | None:
+        """How far a clearance from `ball` along `direction` rolls: None for the kick
+        table's forward kick; with "zone", far enough to leave the region's area by
+        CLEAR_MARGIN (out of its half, or over a side line), at least a forward kick and at
+        most the longest pass."""
+        if self.clear_length == "forward":
+            return None
+        area = self.region.area
+        ux, uy = math.cos(direction), math.sin(direction)
+        exits = []
+        if ux > 1e-9:
+            exits.append((area.x_max - ball[0]) / ux)
+        elif ux < -1e-9:
+            exits.append((area.x_min - ball[0]) / ux)
+        if uy > 1e-9:
+            exits.append((area.y_max - ball[1]) / uy)
+        elif uy < -1e-9:
+            exits.append((area.y_min - ball[1]) / uy)
+        out = max(0.0, min(exits)) + CLEAR_MARGIN if exits else 0.0
+        return min(max(out, KICKS["forward"].distance), PASS_MAX_DISTANCE)
 
     def engages(self, view: View) -> bool:
         """The ball is in its region and near it, or past it (PAST_MARGIN nearer its goal's
@@ -215,12 +255,17 @@ class RegionKeeper:
         _, ball, velocity = seen[0]
         return replace(view, ball=ball, ball_velocity=velocity)
 
-    def act(self, view: View) -> MotorCommand:
+    def act(self, view: View, opponents: Sequence[Point] = ()) -> MotorCommand:
+        """`opponents`: the other team's reported positions."""
         self._held.update(view)
         if view.holding and self._held.must_kick(view):
             return view.command("kick", kick="forward")
         if view.holding:
-            return skills.aim_and_kick(view, "forward", self.clearing(view.ball))
+            direction = self.clearing(view.ball, opponents)
+            length = self.clearance(view.ball, direction)
+            if length is None:
+                return skills.aim_and_kick(view, "forward", direction)
+            return skills.aim_and_kick(view, "pass", direction, length)
         if math.dist(skills.hold_point(view), view.ball) <= GRAB_DISTANCE and self.engages(view):
             return view.command("grab")
         view = self.lagged(view)
@@ -250,6 +295,9 @@ def defender(defending: Goal = "cyan", rules: DefenderRules | None = None) -> Re
         reach_out=HOLD_DISTANCE,
         reaction=rules.reaction,
         wide_angle=math.radians(rules.wide_angle),
+        clear_length=rules.clear_length,
+        pressed=rules.pressed,
+        press_distance=rules.press_distance,
     )
 
 

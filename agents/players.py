@@ -75,7 +75,8 @@ class Keeper:
         view = View.of(percept)
         if not percept.playing:
             return Tick(view.command("stop"))
-        return Tick(self.keeper.act(view))
+        opponents = [(o.x, o.y) for o in percept.opponents]
+        return Tick(self.keeper.act(view, opponents))
 
     def on_message(self, message: Message) -> list[Message]:
         return []

@@ -37,10 +37,14 @@ DEFAULT: Final = "paper"
 Stance = Literal["front_edge", "goal_line"]
 DefenderStance = Literal["nearest", "goal_side"]
 Clearing = Literal["upfield", "wide", "side_line"]
+ClearLength = Literal["forward", "zone"]
+PressedClearing = Literal["same", "upfield", "wide", "side_line"]
 PossessionRule = Literal["window", "turnover"]
 STANCES: Final[tuple[str, ...]] = get_args(Stance)
 DEFENDER_STANCES: Final[tuple[str, ...]] = get_args(DefenderStance)
 CLEARINGS: Final[tuple[str, ...]] = get_args(Clearing)
+CLEAR_LENGTHS: Final[tuple[str, ...]] = get_args(ClearLength)
+PRESSED_CLEARINGS: Final[tuple[str, ...]] = get_args(PressedClearing)
 POSSESSION_RULES: Final[tuple[str, ...]] = get_args(PossessionRule)
 
 
@@ -91,9 +95,13 @@ class DefenderRules:
     `engage_distance` of it or past it (larger than the field: at once); until then it keeps
     between the ball and its goal, facing the ball. While the ball is outside the region it
     waits on the region's boundary: at the point "nearest" the ball, or "goal_side", where
-    the ball's line to its goal crosses it. It clears with a forward kick: "upfield"
-    straight towards the far end, "side_line" square to the nearer side line, "wide"
-    `wide_angle` degrees from upfield towards it. `reaction` as the goalie's.
+    the ball's line to its goal crosses it. It clears "upfield" straight towards the far
+    end, "side_line" square to the nearer side line, "wide" `wide_angle` degrees from
+    upfield towards it; `clear_length` "forward" with the kick table's forward kick, "zone"
+    with a kick as long as it takes to put the ball out of its region (§6.3.1: it clears
+    the ball "from its defending zone"), at most the longest pass. With an attacker within
+    `press_distance` of the ball it clears `pressed` instead ("same": no differently).
+    `reaction` as the goalie's.
     """
 
     reach: float
@@ -102,6 +110,9 @@ class DefenderRules:
     clear: Clearing
     wide_angle: float
     reaction: float
+    clear_length: ClearLength
+    pressed: PressedClearing
+    press_distance: float
 
 
 @dataclass(frozen=True)
@@ -157,7 +168,7 @@ class WorldProfile:
         out = {
             "trial": asdict(self.trial),
             "goalie": asdict(self.goalie),
-            "defender": asdict(self.defender),
+            "defender": _defender_values(self.defender),
             "speeds": asdict(self.speeds),
             "grab": asdict(self.grab),
             "ball": {"deceleration": self.ball_deceleration},
@@ -174,6 +185,18 @@ class WorldProfile:
     def stored(self) -> dict[str, Any]:
         """What a run keeps of its profile (its settings' `profile` key)."""
         return {"name": self.name, "digest": self.digest, "values": self.values()}
+
+
+def _defender_values(rules: DefenderRules) -> dict[str, Any]:
+    """The defender's parameters, without the clearing options at their neutral values
+    (the kick table's length, no reaction to pressure): runs stored before those options
+    existed played that world, and keep their digest."""
+    values = asdict(rules)
+    if rules.clear_length == "forward":
+        del values["clear_length"]
+    if rules.pressed == "same":
+        del values["pressed"], values["press_distance"]
+    return values
 
 
 @functools.cache
@@ -327,6 +350,7 @@ _RANGES: Final[dict[str, tuple[float, float]]] = {
     "defender.wide_angle": (0.0, 90.0),
     "defender.reach": (geometry.PENALTY_DEPTH, 2 * geometry.FIELD_HALF_X),
     "defender.engage_distance": (0.0, 100_000.0),
+    "defender.press_distance": (0.0, 10_000.0),
     "speeds.forward": (1.0, 2000.0),
     "speeds.side": (1.0, 2000.0),
     "speeds.turn": (0.01, 20.0),
@@ -340,6 +364,8 @@ _CHOICES: Final[dict[str, tuple[str, ...]]] = {
     "trial.possession": POSSESSION_RULES,
     "goalie.stance": STANCES,
     "defender.clear": CLEARINGS,
+    "defender.clear_length": CLEAR_LENGTHS,
+    "defender.pressed": PRESSED_CLEARINGS,
     "defender.stance": DEFENDER_STANCES,
 }
 

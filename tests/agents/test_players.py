@@ -15,6 +15,7 @@ from agents.opponents import (
     goalie,
     goalie_region,
 )
+from agents.players import Keeper
 from agents.reactive import SHOOTING_RANGE, Mate, ReactivePlayer
 from agents.skills import View, shot_target
 from bus.messages import MotorCommand
@@ -258,3 +259,38 @@ def test_the_defender_clears_by_its_policy(
     rules = replace(default_profile().defender, clear=clear)  # type: ignore[arg-type]
     got = math.degrees(defender("cyan", rules).clearing(ball))
     assert geometry.wrap_angle(math.radians(got - direction)) == pytest.approx(0.0, abs=0.01)
+
+
+@pytest.mark.parametrize(
+    ("changes", "attacker", "heading", "kick", "distance"),
+    [
+        ({}, (900.0, 900.0), 0.75 * math.pi, "forward", None),
+        ({"clear_length": "zone"}, (900.0, 900.0), 0.75 * math.pi, "pass",
+         1500.0 * math.sqrt(2.0) + 300.0),
+        ({"pressed": "side_line"}, (900.0, 900.0), 0.75 * math.pi, "forward", None),
+        ({"pressed": "side_line"}, (1300.0, 200.0), 0.5 * math.pi, "forward", None),
+    ],
+    ids=["wide", "out-of-its-zone", "pressed-but-far", "pressed"],
+)  # fmt: skip
+def test_the_defender_clears_by_its_profile(
+    changes: dict[str, object],
+    attacker: tuple[float, float],
+    heading: float,
+    kick: str,
+    distance: float | None,
+) -> None:
+    # The ball held at (1500, 0): "wide" clears 45 degrees off upfield, towards +y; "zone"
+    # far enough to leave its half by 300 mm; "pressed" square to the side line with an
+    # attacker within 400 mm of the ball.
+    rules = replace(default_profile().defender, **changes)  # type: ignore[arg-type]
+    keeper = Keeper("defend-1", "defender", profile=replace(default_profile(), defender=rules))
+    pose = (1500.0 - geometry.HOLD_DISTANCE * math.cos(heading),
+            -geometry.HOLD_DISTANCE * math.sin(heading), heading)  # fmt: skip
+    command = keeper.on_percept(
+        percept("defend-1", pose, (1500.0, 0.0), tick=1, holding=True, opponents=[attacker])
+    ).command
+    assert (command.action, command.kick) == ("kick", kick)
+    if distance is None:
+        assert command.kick_distance is None
+    else:
+        assert command.kick_distance == pytest.approx(distance)

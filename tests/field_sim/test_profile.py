@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -120,6 +121,9 @@ def replaced(old: str, new: str) -> str:
         (replaced('stance = "goal_line"', 'stance = "diving"'), "field 'goalie.stance' must be one of front_edge, goal_line, got 'diving'"),
         (replaced('clear = "wide"', 'clear = "anywhere"'), "field 'defender.clear' must be one of upfield, wide, side_line, got 'anywhere'"),
         (replaced('stance = "nearest"', 'stance = 1'), "field 'defender.stance' must be one of nearest, goal_side, got 1"),
+        (replaced('clear_length = "forward"', 'clear_length = "long"'), "field 'defender.clear_length' must be one of forward, zone, got 'long'"),
+        (replaced('pressed = "same"', 'pressed = "out"'), "field 'defender.pressed' must be one of same, upfield, wide, side_line, got 'out'"),
+        (replaced("press_distance = 400.0", "press_distance = -1.0"), "field 'defender.press_distance' must be between 0 and 10000, got -1"),
         (replaced("steal = 0.3", "steal = 1.5"), "field 'grab.steal' must be between 0 and 1, got 1.5"),
         (replaced("steal = 0.3", "steal = true"), "field 'grab.steal' must be a number, got a boolean"),
         (replaced("[grab]", "[grab]\ngrip = 2"), "unknown field 'grab.grip' (expected failure, steal, retry, hold_limit)"),
@@ -133,7 +137,7 @@ def replaced(old: str, new: str) -> str:
     ],
     ids=["toml", "unknown-top", "empty-name", "description", "base-type", "no-base-missing-section",
          "missing-field", "too-short", "not-a-number", "nan", "possession-rule", "goalie-stance",
-         "clearing", "defender-stance", "probability", "boolean", "unknown-field", "with-ball",
+         "clearing", "defender-stance", "clear-length", "pressed", "press-distance", "probability", "boolean", "unknown-field", "with-ball",
          "unknown-section", "missing-ball", "unknown-kick", "rmax-below-rmin", "missing-kick-field",
          "kick-angle"],
 )  # fmt: skip
@@ -173,3 +177,13 @@ def test_angles_are_degrees_in_the_file_and_radians_inside(tmp_path: Path) -> No
     path = tmp_path / "wide.toml"
     path.write_text('name = "w"\nbase = "paper"\n[kicks.forward]\nangle_sd = 6.0\n')
     assert load_profile(str(path)).kick("forward").angle_sd == pytest.approx(math.radians(6.0))
+
+
+def test_the_clearing_options_at_their_neutral_values_keep_the_papers_digest() -> None:
+    # Runs recorded before the defender's clear_length and pressed options existed played
+    # "forward" and "same": they may go on under today's `paper`.
+    paper = default_profile()
+    assert "clear_length" not in paper.values()["defender"]
+    assert "pressed" not in paper.values()["defender"]
+    zone = replace(paper, defender=replace(paper.defender, clear_length="zone"))
+    assert zone.values()["defender"]["clear_length"] == "zone" and zone.digest != paper.digest
