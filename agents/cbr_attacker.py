@@ -18,6 +18,8 @@ it aborts the epoch rather than send a second case in it.
 
 from __future__ import annotations
 
+import math
+
 from agents import skills
 from agents.brain import Tick, belief_of
 from agents.election import (
@@ -50,6 +52,7 @@ from bus.messages import (
     CaseAssigned,
     CoordinationMessage,
     CoordinatorElected,
+    EpochEnded,
     Message,
     MotorCommand,
     Percept,
@@ -59,7 +62,7 @@ from bus.messages import (
 from cbr.casebase import CaseBase
 from cbr.model import Problem
 from cbr.retrieval import Retriever
-from field_sim.geometry import Goal
+from field_sim.geometry import CONTROL_PERIOD, Goal
 
 __all__ = [
     "ARRIVAL_TOLERANCE",
@@ -101,6 +104,8 @@ class CBRAttacker:
         self._ball_sigma = 0.0
         self._pose_sigma = 0.0
         self._commanded: MotorCommand | None = None  # last tick's: the pose filter's odometry
+        # No election before this simulated time: a coordinator's last tick (`_hear`).
+        self._handover_after = -math.inf
         self._view: View | None = None
         self._percept: Percept | None = None
         self._trial: int | None = None
@@ -182,12 +187,29 @@ class CBRAttacker:
             and self.mates.admits(message.sender, message.incarnation)
             and self._plausible(message.fence, message.sender)
         ):
-            self.protocol.on_coordination(message)
+            self._hear(message)
         return self.protocol.flush()
 
     def on_liveliness(self, robot: str, alive: bool) -> list[Message]:
         self.mates.on_liveliness(robot, alive)
+        if not alive:
+            # It left at some moment since our last percept, perhaps in the tick that
+            # percept's successor begins: a coordinator it was may have acted in that tick.
+            self._handover_after = max(self._handover_after, self._now() + CONTROL_PERIOD)
         return []
+
+    def _hear(self, message: CoordinationMessage) -> None:
+        election = self.election
+        if (
+            isinstance(message, EpochEnded)
+            and message.fence == election.fence
+            and not election.ended
+        ):
+            # The first word of our epoch's end (the message, or a belief that implies it)
+            # is the coordinator's last act, in the tick it was sent in: the next epoch
+            # begins in a later one.
+            self._handover_after = max(self._handover_after, message.time)
+        self.protocol.on_coordination(message)
 
     def belief(self) -> Belief | None:
         election, reuse = self.election, self.reuse
@@ -225,7 +247,7 @@ class CBRAttacker:
         if not belief.coordinator and election.adopt(belief.fence, None, self._now()):
             self.protocol.drop_case()
         for message in implied_by(belief):
-            self.protocol.on_coordination(message)
+            self._hear(message)
 
     def _plausible(self, fence: tuple[int, str], sender: str) -> bool:
         """An epoch no further ahead than legitimate elections go from what others say."""
@@ -277,6 +299,11 @@ class CBRAttacker:
             # epoch without it while it may still act in the last one as its coordinator.
             return
         protocol, election = self.protocol, self.election
+        if view.time <= self._handover_after + 1e-6:
+            # A handover, not a second coordinator: the last one may have acted in this
+            # tick (its EpochEnded is of this tick, or it left during it), so the next epoch
+            # starts in the tick after.
+            return
         if self.mates.expected() and view.time - protocol.state_since < ELECTION_ROUND:
             return  # a teammate's token is up but its first belief has not come: wait a little
         if not self.mates.heard_anyone and view.time - self._awake_since < ELECTION_ROUND:
@@ -444,5 +471,6 @@ class CBRAttacker:
         self.ball_filter.reset()
         self.pose_filter.reset()
         self._commanded = None
+        self._handover_after = -math.inf
         self.opponent_filter.reset()
         self._alone_above.reset()

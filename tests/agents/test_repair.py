@@ -506,6 +506,10 @@ def test_the_selector_waits_for_the_belief_that_follows_a_teammates_abort() -> N
     team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
     (abort,) = team.sent(Abort)
     assert (abort.sender, abort.reason) == ("attack-2", "attack-1 left the team")
+    # The coordinator that left may have acted in the tick it left in: the next epoch
+    # starts in the tick after.
+    assert b.election.fence == (1, "attack-1")
+    team.step(poses, (0.0, 0.0), opponents=[DEFENDER])
     assert b.election.fence == (2, "attack-2") and a.state == "INITIAL"
     b.on_liveliness("attack-1", True)
     team.lose = lambda name, message: name == "attack-1" and isinstance(message, Belief)
@@ -550,3 +554,28 @@ def test_what_a_stopped_robot_hears_while_stopped_starts_its_clocks_when_it_wake
     team.step(poses, ball)
     team.step(poses, ball)
     assert [m.sender for m in team.sent(CoordinatorElected)[elected:]] == []
+
+
+def test_the_selector_elects_on_an_epoch_end_in_the_tick_after_the_one_it_was_sent_in() -> None:
+    """attack-2 coordinates and finds no case: it gives the epoch up in a tick it plays
+    before the selector does. Electing in that same tick would make two robots act as
+    coordinator in it (the checker's tick); the next epoch starts in the tick after."""
+    team = Team.of()
+    ball = (2400.0, 1600.0)  # in no case's scope
+    team.begin({"attack-1": (-900.0, 0.0, 0.0), "attack-2": (2000.0, 1400.0, 0.0)}, ball)
+    poses = {"attack-2": (2000.0, 1400.0, 0.0), "attack-1": (-900.0, 0.0, 0.0)}  # 2 plays first
+    a = team.brains["attack-1"]
+    assert a.election.fence == (1, "attack-1") and a.election.coordinator == "attack-2"
+    for _ in range(20):
+        team.step(poses, ball)
+        if team.sent(EpochEnded):
+            break
+    (ended,) = team.sent(EpochEnded)
+    assert ended.sender == "attack-2" and a.election.fence == (1, "attack-1")
+    assert round(ended.time * 10) == team.tick  # sent in the tick just played
+    for _ in range(10):
+        team.step(poses, ball)
+        if a.election.fence == (2, "attack-1"):
+            break
+    elected = [m for m in team.sent(CoordinatorElected) if m.fence == (2, "attack-1")]
+    assert elected and elected[0].time > ended.time
