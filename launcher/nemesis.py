@@ -83,6 +83,7 @@ class Nemesis:
         self._counts: Counter[str] = Counter()
         self._transport: Transport | None = None
         self._moment: tuple[int | None, int, float, int] | None = None
+        self._playing: int | None = None  # the trial being played, by the last status
         self._pauses: dict[int, tuple[Child, ProcessFault]] = {}  # pid → the pause holding it
         self._absent: set[str] = set()  # robots whose token the router has dropped
         # Windows whose links are healed (or were reset) but whose robots are not all back:
@@ -143,6 +144,7 @@ class Nemesis:
             self._close_windows()
             self._end_pauses()
             self._trial = status.trial
+        self._playing = status.trial if status.playing else None
         if not status.playing:
             # The trial is over (or not begun): its windows and pauses close with it, so
             # that a robot cut off or stopped by one is back for the referee's next reset.
@@ -172,8 +174,19 @@ class Nemesis:
                 victims = frozenset({REFEREE})
             else:
                 victims = self.plan.targets(fault.index, fault.target, number, self.roles.context())
-            for name in sorted(victims):
-                self._apply(fault, name)
+            # After the statuses already delivered (a loaded machine delivers them late, in
+            # a batch): the moment the fault is placed at is then as new as can be known,
+            # and a fault due in a trial that has ended since is not carried into the next.
+            asyncio.get_running_loop().call_soon(
+                self._apply_in, fault, sorted(victims), status.trial
+            )
+
+    def _apply_in(self, fault: ProcessFault, victims: list[str], trial: int) -> None:
+        if self._playing != trial:
+            self._counts["late"] += 1
+            return
+        for name in victims:
+            self._apply(fault, name)
 
     def _apply(self, fault: ProcessFault, name: str) -> None:
         child = self.table.running(name)

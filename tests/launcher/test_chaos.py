@@ -103,7 +103,9 @@ def test_a_killed_coordinator_is_replaced_within_the_bound_in_simulated_time() -
     result = play("coordinator-kill").result  # type: ignore[attr-defined]
     failover = next(c for c in result.checks if c.name == "failover")
     assert failover.verdict == "valid", failover.summary
-    assert failover.figures["latencies"]["kill"] == [pytest.approx(0.1)]
+    # Two ticks: the successor elects from its second percept after the token drops (the
+    # killed coordinator may have acted in the tick the first begins).
+    assert failover.figures["latencies"]["kill"] == [pytest.approx(0.2)]
 
 
 def test_every_named_plan_runs_in_process() -> None:
