@@ -2,7 +2,8 @@
 Fig. 10, on filtered estimates, with the repair that keeps the team on one shared state.
 
 A tick has two halves. Deciding (`_decide`) changes state and sends messages: the re-sends
-of `agents.repair`, aborts (`agents.reuse`), the election and the retrieval in INITIAL,
+of `agents.repair`, aborts (`agents.reuse`), the election (`agents.selector`, when this
+robot selects) and the retrieval in INITIAL,
 Ready at the adapted position, one step of the action sequence, the end of the epoch.
 Acting (`_act`) only turns the state into this tick's motor command.
 
@@ -18,19 +19,13 @@ it aborts the epoch rather than send a second case in it.
 
 from __future__ import annotations
 
-import math
-
 from agents import skills
 from agents.brain import Tick, belief_of
 from agents.election import (
-    COORDINATOR_SILENCE,
     ELECTION_ROUND,
     RETRIEVAL_WINDOW,
-    TAKEOVER_SILENCE,
     AloneAbove,
     Election,
-    closest_to_ball,
-    selector_of,
 )
 from agents.estimate import BallFilter, OpponentFilter, PoseFilter
 from agents.reactive import Mate, ReactivePlayer
@@ -44,6 +39,7 @@ from agents.reuse import (
     Reuse,
     State,
 )
+from agents.selector import Selector
 from agents.skills import Point, View
 from agents.team import SILENCE, TeamView
 from bus.messages import (
@@ -51,7 +47,6 @@ from bus.messages import (
     Belief,
     CaseAssigned,
     CoordinationMessage,
-    CoordinatorElected,
     EpochEnded,
     Message,
     MotorCommand,
@@ -62,7 +57,7 @@ from bus.messages import (
 from cbr.casebase import CaseBase
 from cbr.model import Problem
 from cbr.retrieval import Retriever
-from field_sim.geometry import CONTROL_PERIOD, Goal
+from field_sim.geometry import Goal
 
 __all__ = [
     "ARRIVAL_TOLERANCE",
@@ -104,12 +99,10 @@ class CBRAttacker:
         self._ball_sigma = 0.0
         self._pose_sigma = 0.0
         self._commanded: MotorCommand | None = None  # last tick's: the pose filter's odometry
-        # No election before this simulated time: a coordinator's last tick (`_hear`).
-        self._handover_after = -math.inf
+        self.selector = Selector(name, self.mates, self.protocol)
         self._view: View | None = None
         self._percept: Percept | None = None
         self._trial: int | None = None
-        self._awake_since = 0.0
         self._woke_at: float | None = None
 
     # --- what the protocol state looks like from outside ------------------------------
@@ -193,9 +186,7 @@ class CBRAttacker:
     def on_liveliness(self, robot: str, alive: bool) -> list[Message]:
         self.mates.on_liveliness(robot, alive)
         if not alive:
-            # It left at some moment since our last percept, perhaps in the tick that
-            # percept's successor begins: a coordinator it was may have acted in that tick.
-            self._handover_after = max(self._handover_after, self._now() + CONTROL_PERIOD)
+            self.selector.on_departure(self._now())
         return []
 
     def _hear(self, message: CoordinationMessage) -> None:
@@ -205,10 +196,7 @@ class CBRAttacker:
             and message.fence == election.fence
             and not election.ended
         ):
-            # The first word of our epoch's end (the message, or a belief that implies it)
-            # is the coordinator's last act, in the tick it was sent in: the next epoch
-            # begins in a later one.
-            self._handover_after = max(self._handover_after, message.time)
+            self.selector.on_epoch_end(message)
         self.protocol.on_coordination(message)
 
     def belief(self) -> Belief | None:
@@ -268,7 +256,7 @@ class CBRAttacker:
         # this tick.
         protocol.resend(beliefs)
         if protocol.state == "INITIAL":
-            self._elect_if_selector(view, present, beliefs)
+            self.selector.elect_if_due(view, present, beliefs)
             self._retrieve_if_coordinator(view, beliefs)
         protocol.position(view, self._pose_sigma)
         teammates = {b.robot: (b.pose[0], b.pose[1]) for b in beliefs}
@@ -289,73 +277,6 @@ class CBRAttacker:
         election round): its picture of the team is as old as the stop."""
         woke = self._woke_at
         return woke is not None and now - woke < ELECTION_ROUND and not self.mates.heard_since(woke)
-
-    def _elect_if_selector(self, view: View, present: set[str], beliefs: list[Belief]) -> None:
-        if selector_of(present) != self.name:
-            return
-        if self.mates.lately(view.time, TAKEOVER_SILENCE) - present:
-            # A teammate, its token up, fell silent only just now: most likely lost beliefs.
-            # Wait for it to speak again (or stay silent for good) rather than start an
-            # epoch without it while it may still act in the last one as its coordinator.
-            return
-        protocol, election = self.protocol, self.election
-        if view.time <= self._handover_after + 1e-6:
-            # A handover, not a second coordinator: the last one may have acted in this
-            # tick (its EpochEnded is of this tick, or it left during it), so the next epoch
-            # starts in the tick after.
-            return
-        if self.mates.expected() and view.time - protocol.state_since < ELECTION_ROUND:
-            return  # a teammate's token is up but its first belief has not come: wait a little
-        if not self.mates.heard_anyone and view.time - self._awake_since < ELECTION_ROUND:
-            # Just started (restarted?) and deaf so far: an epoch elected now would start
-            # again from 1 and clash with what this robot's last incarnation announced.
-            return
-        coordinator = election.coordinator
-        stale = (
-            coordinator is None
-            or coordinator not in present
-            or (
-                view.time - election.adopted_at >= COORDINATOR_SILENCE
-                and not self._holds_case(coordinator, beliefs)
-            )
-        )
-        if not stale:
-            return
-        if view.time - protocol.state_since < ELECTION_ROUND and self._unsettled(
-            beliefs, protocol.state_since
-        ):
-            return
-        positions = {self.name: view.position}
-        for belief in beliefs:
-            positions[belief.robot] = (belief.pose[0], belief.pose[1])
-        coordinator = closest_to_ball(positions, view.ball)
-        election.adopt(election.next_fence(self.name), coordinator, view.time)
-        protocol.send(CoordinatorElected, coordinator=coordinator)
-
-    def _unsettled(self, beliefs: list[Belief], since: float) -> bool:
-        """Whether what a teammate does since the epoch ended (at `since`) is unknown or
-        still in it: its last belief is older than that (one made since may say it has
-        started an epoch of its own), or says it still coordinates our epoch or an older one
-        (it has not heard the end). A new coordinator now could act beside it; after an
-        election round the teammate is taken to be cut off."""
-        fence = self.election.fence
-        return any(
-            b.time < since - 1e-6
-            or (
-                b.coordinator == b.robot
-                and b.state != "INITIAL"
-                and not b.ended
-                and b.fence <= fence
-            )
-            for b in beliefs
-        )
-
-    def _holds_case(self, robot: str, beliefs: list[Belief]) -> bool:
-        """Whether `robot`'s belief shows a case of our epoch (its re-send is on its way)."""
-        return any(
-            b.robot == robot and b.fence == self.election.fence and b.case_id and not b.ended
-            for b in beliefs
-        )
 
     def _retrieve_if_coordinator(self, view: View, beliefs: list[Belief]) -> None:
         election = self.election
@@ -463,14 +384,12 @@ class CBRAttacker:
     def _new_trial(self, trial: int, now: float) -> None:
         self._trial = trial
         self._woke_at = None
-        if not self.mates.heard_anyone:
-            self._awake_since = now
+        self.selector.reset(now)
         self.mates.reset(trial)
         self.protocol.reset(now)
         self.default.reset()
         self.ball_filter.reset()
         self.pose_filter.reset()
         self._commanded = None
-        self._handover_after = -math.inf
         self.opponent_filter.reset()
         self._alone_above.reset()
