@@ -41,6 +41,11 @@ AIM_TOLERANCE = 0.04
 GRAB_DISTANCE = GRAB_REACH * 0.85
 # After a grab that missed, the robot walks in at this speed for a tick (mm/s).
 GRAB_STEP_SPEED = 250.0
+# A ball rolling this fast (mm/s) within acos(PUSH_ALIGNED) of the robot's heading, and seen
+# within PUSH_NEAR of its hold point, is being pushed by it (`pushing`).
+PUSH_SPEED = (40.0, 350.0)
+PUSH_ALIGNED = math.cos(math.radians(30.0))
+PUSH_NEAR = GRAB_REACH + 100.0
 # Approaching from the wrong side, first go round to this far behind the ball.
 BEHIND_MARGIN = 260.0
 # A robot's centre stays this far inside the carpet's edge (a wall): half its length and a
@@ -214,13 +219,26 @@ def hold_point(view: View) -> Point:
     return (x + HOLD_DISTANCE * math.cos(theta), y + HOLD_DISTANCE * math.sin(theta))
 
 
+def pushing(view: View) -> bool:
+    """The robot walks the ball ahead of its chest: the ball rolls at a walking pace along
+    the robot's heading, near its hold point. It touches the ball, whatever the estimates say
+    of the distance (with noisy ones, a ball seen a little out of reach is pushed along)."""
+    vx, vy = view.ball_velocity
+    speed = math.hypot(vx, vy)
+    if not PUSH_SPEED[0] <= speed <= PUSH_SPEED[1]:
+        return False
+    theta = view.pose[2]
+    along = (vx * math.cos(theta) + vy * math.sin(theta)) / speed
+    return along >= PUSH_ALIGNED and math.dist(hold_point(view), view.ball) <= PUSH_NEAR
+
+
 def get_ball(view: View, heading: float) -> MotorCommand:
     """Come at the ball from behind along `heading`, then grab it (retrying after a slip).
     A ball by the wall whose far side along `heading` no robot can reach is come at from
     where the robot is (it turns with the ball afterwards)."""
     if view.holding:
         return turn_to(view, heading)
-    near = math.dist(hold_point(view), view.ball) <= GRAB_DISTANCE
+    near = math.dist(hold_point(view), view.ball) <= GRAB_DISTANCE or pushing(view)
     if near and view.grab_missed:
         # Grabbed at air: a step forward, then try again (another grab from where it
         # stands would miss the same way, its estimate of the ball hardly moving).

@@ -107,3 +107,18 @@ def test_a_grab_that_missed_is_followed_by_a_step_in_not_the_same_grab(
     assert command.action == action
     if missed:
         assert (command.vx, command.vy, command.omega) == (skills.GRAB_STEP_SPEED, 0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("velocity", "action"),
+    [((150.0, 0.0), "grab"), ((0.0, 0.0), "goto"), ((0.0, 150.0), "goto")],
+    ids=["pushed-ahead", "still", "rolling-across"],
+)
+def test_a_ball_rolling_ahead_at_a_walking_pace_is_being_pushed_and_is_grabbed(
+    velocity: tuple[float, float], action: str
+) -> None:
+    # Seen 130 mm in front of the hold point: out of reach by the estimate, but a ball rolling
+    # along the robot's heading at a walking pace rides on its chest.
+    seen = view(pose=(0.0, 0.0, 0.0), ball=(skills.HOLD_DISTANCE + 130.0, 0.0))
+    command = skills.get_ball(replace(seen, ball_velocity=velocity), 0.0)
+    assert command.action == action
