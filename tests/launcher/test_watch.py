@@ -105,12 +105,16 @@ def test_the_http_address_is_host_and_port(text: str, expected: tuple[str, int])
     assert http_address(text) == expected
 
 
-async def _in_memory_match() -> AsyncIterator[tuple[WatchServer, asyncio.Event]]:
+async def _in_memory_match(
+    start: asyncio.Event | None = None, settings: SimSettings | None = None
+) -> AsyncIterator[tuple[WatchServer, asyncio.Event]]:
+    """A match on the in-memory bus, the watch following it; it plays from the start, or
+    once `start` is set."""
     bus = MemoryBus()
     loop = asyncio.get_running_loop()
     # Scenario 1: its trial lasts long enough to see a case in play (one of scenario 3 may
     # be over, as the paper's trials are, within a few seconds).
-    settings = SimSettings(step_timeout=1.0, autostart=load_scenario("1"), seed=3)
+    settings = settings or SimSettings(step_timeout=1.0, autostart=load_scenario("1"), seed=3)
     sim = SimulatorProcess(bus.transport("sim"), K, FieldSimulator(), settings)
     make = brain_factory("cbr")
     for name in ROBOTS:
@@ -123,11 +127,19 @@ async def _in_memory_match() -> AsyncIterator[tuple[WatchServer, asyncio.Event]]
     server = WatchServer(state, "127.0.0.1", 0)
     await server.start()
     stop = asyncio.Event()
-    task = asyncio.ensure_future(sim.run(stop))
+
+    async def play() -> None:
+        if start is not None:
+            await start.wait()
+        await sim.run(stop)
+
+    task = asyncio.ensure_future(play())
     try:
         yield server, stop
     finally:
         stop.set()
+        if start is not None:
+            start.set()
         await asyncio.wait_for(task, 10)
         await server.close()
 
@@ -157,12 +169,29 @@ async def test_the_state_and_the_event_stream_serve_the_running_match(match: Wat
     assert state["epoch"] is not None and state["coordinator"] in ("attack-1", "attack-2")
 
 
+@pytest.fixture
+async def paced_match() -> AsyncIterator[tuple[WatchServer, asyncio.Event]]:
+    """The match above, on the wall clock at 5x real time (the page is pushed 20 states a
+    second: a case in play for a second of the match is on several of them; in lockstep a
+    whole trial can pass between two), and held until the test says start."""
+    start = asyncio.Event()
+    settings = SimSettings(
+        clock="realtime", period=0.02, autostart=load_scenario("1"), seed=3, step_timeout=1.0
+    )
+    async for server, _ in _in_memory_match(start, settings):
+        yield server, start
+
+
 @pytest.mark.skipif(CHROMIUM is None, reason="no chromium (apt-get install chromium)")
 @pytest.mark.timeout(120)
 async def test_the_page_in_a_real_browser_shows_the_robots_and_the_state(
-    match: WatchServer, tmp_path: Path
+    paced_match: tuple[WatchServer, asyncio.Event], tmp_path: Path
 ) -> None:
+    match, start = paced_match
     async with Browser(match.url, size=(1400, 860)) as page:
+        # The page is connected before the match begins: it sees the whole trial.
+        await page.until("document.getElementById('connection').textContent === 'live'", 30)
+        start.set()
         # The robots are drawn, the clock has moved past tick 20, a case is in play.
         await page.until(
             "document.querySelectorAll('#robots g.robot').length === 4"
