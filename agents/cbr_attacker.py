@@ -190,12 +190,7 @@ class CBRAttacker:
         return []
 
     def _hear(self, message: CoordinationMessage) -> None:
-        election = self.election
-        if (
-            isinstance(message, EpochEnded)
-            and message.fence == election.fence
-            and not election.ended
-        ):
+        if isinstance(message, EpochEnded):
             self.selector.on_epoch_end(message)
         self.protocol.on_coordination(message)
 

@@ -420,22 +420,7 @@ def _blocked(segment: Segment, opponents: Sequence[Point], view: View) -> Point 
     """The first opponent in the way of `segment` (the paper's Fig. 7 membership), judged
     beyond the doubt of its estimate: an opponent whose estimate is σ off the line may as well
     stand σ farther from it, and a case is not given up on noise."""
-    slack = view.opponent_sigma
     for opponent in opponents:
-        if slack <= 0.0:
-            if segment.membership(*opponent) > THRESHOLD:
-                return opponent
-            continue
-        (sx, sy), (ex, ey) = segment.start, segment.end
-        length = math.hypot(ex - sx, ey - sy)
-        if length == 0.0:
-            continue
-        ux, uy = (ex - sx) / length, (ey - sy) / length
-        px, py = opponent[0] - sx, opponent[1] - sy
-        side = -px * uy + py * ux
-        # The same point moved `slack` farther from the line, on its own side.
-        away = math.copysign(abs(side) + slack, side if side != 0.0 else 1.0)
-        moved = (opponent[0] - uy * (away - side), opponent[1] + ux * (away - side))
-        if segment.membership(*moved) > THRESHOLD:
+        if segment.membership(*opponent, slack=view.opponent_sigma) > THRESHOLD:
             return opponent
     return None

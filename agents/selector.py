@@ -56,8 +56,11 @@ class Selector:
         self.handover_after = max(self.handover_after, last_percept + CONTROL_PERIOD)
 
     def on_epoch_end(self, message: EpochEnded) -> None:
-        """The first word (a message, or a belief that implies it) of our epoch's end."""
-        self.handover_after = max(self.handover_after, message.time)
+        """An EpochEnded heard (a message, or a belief that implies it): the first word of
+        our epoch's end dates the coordinator's last act."""
+        election = self.protocol.election
+        if message.fence == election.fence and not election.ended:
+            self.handover_after = max(self.handover_after, message.time)
 
     def elect_if_due(self, view: View, present: set[str], beliefs: list[Belief]) -> None:
         """Start an epoch and name its coordinator, if this robot selects and one is due."""

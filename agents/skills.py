@@ -171,18 +171,15 @@ def clamp_to_field(point: Point, margin: float = 100.0) -> Point:
     )
 
 
-def reachable(point: Point) -> bool:
-    """A robot's centre can be at `point` (it is not in or behind the carpet's wall)."""
-    return (
-        abs(point[0]) <= CARPET_HALF_X - WALL_CLEARANCE
-        and abs(point[1]) <= CARPET_HALF_Y - WALL_CLEARANCE
-    )
-
-
 def within_reach(point: Point) -> Point:
-    """The nearest point to `point` that a robot's centre can reach."""
+    """The nearest point to `point` that a robot's centre can reach (not in or behind the
+    carpet's wall)."""
     limit_x, limit_y = CARPET_HALF_X - WALL_CLEARANCE, CARPET_HALF_Y - WALL_CLEARANCE
     return (max(-limit_x, min(limit_x, point[0])), max(-limit_y, min(limit_y, point[1])))
+
+
+def reachable(point: Point) -> bool:
+    return within_reach(point) == point
 
 
 def go_to(view: View, target: Point, heading: float | None = None) -> MotorCommand:

@@ -132,8 +132,9 @@ class Segment:
     rmin: float
     rmax: float
 
-    def membership(self, qx: float, qy: float) -> float:
-        """µ of the paper's Fig. 7: exp(-(v/ρ(u))²) for 0 ≤ u ≤ l, else 0."""
+    def membership(self, qx: float, qy: float, slack: float = 0.0) -> float:
+        """µ of the paper's Fig. 7: exp(-(v/ρ(u))²) for 0 ≤ u ≤ l, else 0; with `slack`, of
+        the point taken that much farther from the line (an estimate's doubt about it)."""
         sx, sy = self.start
         ex, ey = self.end
         dx, dy = ex - sx, ey - sy
@@ -145,7 +146,7 @@ class Segment:
         u = px * ux + py * uy
         if u < 0.0 or u > length:
             return 0.0
-        v = -px * uy + py * ux
+        v = abs(-px * uy + py * ux) + slack
         rho = self.rmin + (self.rmax - self.rmin) * u / length
         return math.exp(-((v / rho) ** 2))
 
