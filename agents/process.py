@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import asyncio
 import signal
+import time
 from collections.abc import Callable
 
 from agents.brain import Brain
@@ -41,6 +42,7 @@ from agents.spec import (
 from bus.credentials import NO_CREDENTIALS, ClientSecurity
 from bus.hooks import NO_HOOKS, ServiceHooks
 from bus.keys import MatchKeys
+from bus.staleness import Backlog
 from bus.timeline import NullTimeline, Timeline
 from bus.transport import Transport
 from bus.zenoh_transport import ZenohTransport
@@ -79,6 +81,7 @@ class RobotProcess(RobotCore):
         cases: str | None = None,
         call_soon: Callable[[Callable[[], None]], object] | None = None,
         team_messages: bool = True,
+        clock: Callable[[], float] | None = None,
     ) -> None:
         self._loop = loop
         watch = None if observe is None else (lambda _core: observe(self))
@@ -93,6 +96,7 @@ class RobotProcess(RobotCore):
             call_soon=call_soon or self._soon,
             cases=cases,
             team_messages=team_messages,
+            clock=clock,
         )
 
     def _soon(self, callback: Callable[[], None]) -> object:
@@ -126,12 +130,16 @@ async def serve(
     # wrapper is there (it delivers delayed messages on the loop, and its faults may fall on
     # those): then all is as on the loop.
     plain = hooks.wrap is None
+    # What reached the robot while it was stopped is not acted on (bus.staleness): back
+    # from a stop it hears the present, and its brain sees from the percepts' time how
+    # long it was away.
     transport = ZenohTransport.open(
         router,
         connect_timeout=connect_timeout,
         security=security,
         inline=plain,
         loopback=not plain,
+        backlog=Backlog(),
     )
     # Only now: until there is a session to close, the default SIGTERM (die) is right, and
     # a robot still waiting for its router must not hold off the signal for the timeout.
@@ -153,6 +161,7 @@ async def serve(
             # The defender and the goalie play no protocol (agents.players.Keeper ignores
             # every team message): a teammate's belief each tick would only cost them.
             team_messages=spec.role == "attacker" or not plain,
+            clock=time.monotonic,
         )
         # Nothing reaches the brain before it is on the bus and has said so.
         with transport.hold():

@@ -48,6 +48,7 @@ from bus.messages import (
     Percept,
     TrialControl,
 )
+from bus.staleness import AWAY_AFTER
 from bus.timeline import Timeline
 from bus.transport import Transport
 
@@ -75,13 +76,16 @@ class RobotCore:
         call_soon: CallSoon | None = None,
         cases: str | None = None,
         team_messages: bool = True,
+        clock: Callable[[], float] | None = None,
     ) -> None:
         """`emit` prints milestone lines; `observe` (benchmarks, tests) is called after
         every input the brain handled; `timeline` gets this robot's part of the run's
         timeline; `call_soon` (default: at once) defers answering a percept from the bus;
         `cases` is the digest of a CBR attacker's case base, for its line-up token. Without
         `team_messages` the robot does not subscribe to its teammates' beliefs and
-        coordination (a brain that ignores them: the robot process's keepers)."""
+        coordination (a brain that ignores them: the robot process's keepers). With a
+        `clock` (a process's monotonic seconds), an answer that took longer than
+        `bus.staleness.AWAY_AFTER` is dropped: the process was stopped in the middle of it."""
         self.spec = spec
         self.team_messages = team_messages
         self.cases = cases
@@ -97,6 +101,7 @@ class RobotCore:
         self._emit = emit if emit is not None else _discard
         self.milestones = Milestones(brain, self._emit, timeline, incarnation)
         self._observe = observe
+        self._clock = clock
         self._call_soon = call_soon
         self._pending: Percept | None = None
         self._team_robot = re.compile(rf"^{re.escape(spec.team)}-([1-9][0-9]{{0,5}})$")
@@ -178,7 +183,16 @@ class RobotCore:
             return None
         self.answered = now
         self.milestones.mark(percept)
+        started = self._clock() if self._clock is not None else 0.0
         tick = self._guard("on_percept", self.brain.on_percept, percept)
+        if self._clock is not None and self._clock() - started > AWAY_AFTER:
+            # Stopped (SIGSTOP, a stall) while it thought: its answer is to a world long
+            # gone, whose team has written it off meanwhile. None of it goes out (what it
+            # meant to send is repaired as a lost message is); the next percept tells the
+            # brain how long it was away.
+            self._drop(self._percept_key, "interrupted", f"the answer to tick {percept.tick}")
+            self._after_input()
+            return None
         command = tick.command if tick is not None else _stop(self.name, percept)
         if command.tick != percept.tick or command.sender != self.name:
             command = dataclasses.replace(command, tick=percept.tick, sender=self.name)

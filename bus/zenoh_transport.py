@@ -37,6 +37,7 @@ import logging
 import os
 import re
 import threading
+import time
 from collections import Counter, deque
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, nullcontext
@@ -50,6 +51,7 @@ from bus.errors import TransportError
 from bus.inline import InlineInbox, admit
 from bus.messages import Message
 from bus.qos import ROUTER_SETTINGS, Delivery, Priority, delivery_of
+from bus.staleness import Backlog
 from bus.transport import Dispatcher, LivelinessHandler, M, MessageHandler, TransportStats
 
 Mode = Literal["client", "peer", "router"]
@@ -252,6 +254,13 @@ class SampleInbox:
             deliver(key, value)
 
 
+def _admitted(backlog: Backlog, sample: zenoh.Sample) -> bool:
+    stamp = sample.timestamp  # the router's (or an unstamped sample: as fresh as can be told)
+    if stamp is None:
+        return True
+    return backlog.admits(stamp.get_time_as_ntp64().as_secs_f64(), time.time())
+
+
 class _Declared:
     """A declared subscriber or liveliness token; close() undeclares it, once.
 
@@ -293,6 +302,7 @@ class ZenohTransport:
         delivery: Callable[[str], Delivery] = delivery_of,
         inline: bool = False,
         loopback: bool = True,
+        backlog: Backlog | None = None,
     ) -> None:
         self.session = session
         self.stats = TransportStats()
@@ -304,6 +314,7 @@ class ZenohTransport:
         )
         self._delivery = delivery
         self._loopback = loopback
+        self._backlog = backlog
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._owned: list[_Declared] = []
         self._closed = False
@@ -321,6 +332,7 @@ class ZenohTransport:
         security: ClientSecurity = NO_CREDENTIALS,
         inline: bool = False,
         loopback: bool = True,
+        backlog: Backlog | None = None,
     ) -> ZenohTransport:
         """Connect to the router at `endpoint` (retrying up to `connect_timeout` seconds) as
         `security` says (a secured router refuses a session without valid credentials).
@@ -330,7 +342,8 @@ class ZenohTransport:
         `bus.qos.delivery_of`; a benchmark's baseline passes another policy). Without
         `loopback` the session's publications never reach its own subscribers (a robot has
         no use for its own belief and coordination messages, which would cost it a delivery
-        each).
+        each). With a `backlog`, a sample that waited while this process was not running is
+        dropped (`stale`), not delivered (`bus.staleness`: a robot must not act on it).
         """
         if loop is None:
             loop = asyncio.get_running_loop()
@@ -347,6 +360,7 @@ class ZenohTransport:
             delivery=delivery,
             inline=inline,
             loopback=loopback,
+            backlog=backlog,
         )
 
     @property
@@ -402,9 +416,16 @@ class ZenohTransport:
             if not subscription.closed:
                 dispatch.deliver(key_expr, key, payload, handler, expect)
 
-        inbox = self._inbox
+        def stale(key: str, _payload: bytes) -> None:
+            detail = "it waited in the link's buffers while this process was not running"
+            dispatch.drop(key_expr, key, "stale", detail)
+
+        inbox, backlog = self._inbox, self._backlog
 
         def on_sample(sample: zenoh.Sample) -> None:
+            if backlog is not None and not _admitted(backlog, sample):
+                inbox.put((stale, str(sample.key_expr), b""))
+                return
             inbox.put((deliver, str(sample.key_expr), sample.payload.to_bytes()))
 
         # indirect=False: run on Zenoh's receiving thread rather than one thread per

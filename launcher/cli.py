@@ -113,8 +113,8 @@ def _dispatch(argv: Sequence[str] | None) -> int:
     except ChaosError as error:
         print(f"cbrsoccer {args.command}: {error}", file=sys.stderr)
         return 2
-    status = args._module.run(args, hooks=hooks)
-    return status
+    code: int = args._module.run(args, hooks=hooks)
+    return code
 
 
 def _process_name(args: argparse.Namespace) -> str:

@@ -188,6 +188,52 @@ def test_a_case_goes_out_in_two_copies_so_one_lost_copy_costs_no_tick() -> None:
     assert brain.reuse.fence == (1, "attack-1")
 
 
+class Stopping:
+    """A clock (monotonic seconds) that a brain's answer can stop for `away` seconds."""
+
+    def __init__(self) -> None:
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+@pytest.mark.parametrize(
+    ("away", "answered"),
+    [(0.4, True), (0.6, False)],
+    ids=["a-slow-answer-goes-out", "an-answer-stopped-for-longer-than-a-write-off-does-not"],
+)
+def test_an_answer_the_process_was_stopped_in_the_middle_of_is_not_sent(
+    away: float, answered: bool
+) -> None:
+    hand = HandBus()
+    base = case_base()
+    clock = Stopping()
+    brain = CBRAttacker("attack-1", base, FastRetriever(base))
+    thinking = brain.on_percept
+
+    def stopped_while_thinking(p: Percept) -> Tick:
+        tick = thinking(p)
+        clock.now += away
+        return tick
+
+    brain.on_percept = stopped_while_thinking  # type: ignore[method-assign]
+    robot = RobotCore(spec(1), brain, hand.bus.transport("attack-1"), "inc-1", clock=clock)
+    robot.start()
+    heard: list[Message] = []
+    hand.bus.transport("tap").subscribe("cbrsoccer/core/**", lambda _k, m: heard.append(m), Message)
+    hand.drain()
+    command = robot.answer(percept("attack-1", (-200.0, 0.0, 0.0), (0.0, 0.0), tick=1))
+    hand.drain()
+    sent = sorted({type(m).__name__ for m in heard})
+    if answered:
+        assert command is not None and command.tick == 1
+        assert sent == ["Belief", "MotorCommand"]
+    else:
+        assert command is None and sent == []
+        assert robot.transport.stats.dropped[(K.percept("attack-1"), "interrupted")] == 1
+
+
 class Failing:
     """A brain whose every handler raises."""
 

@@ -11,7 +11,9 @@ machine), so each arrival gives a delay. A message whose sender is `end` closes 
 expression; once every one is closed it prints one line, `listener <name> heard {json}`:
 per key expression the messages heard (`count`, the `end` ones left out), the largest and
 the median delay and the largest gap between the stamps of consecutive messages heard (ms;
-a stall or a lost stretch of messages shows in both). Runs until SIGTERM or SIGINT.
+a stall or a lost stretch of messages shows in both), and with `--backlog` the samples its
+transport dropped as the backlog of a stop (`stale`, `bus.staleness`). With `--each` it also
+prints `listener <name> got <time>` for every message it hears. Runs until SIGTERM or SIGINT.
 """
 
 from __future__ import annotations
@@ -31,8 +33,10 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from bus.keys import MatchKeys
+from bus.keys import MatchKeys, matches
 from bus.messages import Message
+from bus.staleness import Backlog
+from bus.transport import TransportStats
 from bus.zenoh_transport import ZenohTransport
 
 END_SENDER = "end"
@@ -45,6 +49,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--match", required=True)
     parser.add_argument("--name", required=True)
     parser.add_argument("--since", type=float, required=True, help="the stamps' time.monotonic()")
+    parser.add_argument("--backlog", action="store_true", help="drop a stop's backlog")
+    parser.add_argument("--each", action="store_true", help="print each message's time")
     parser.add_argument("key_exprs", nargs="+", metavar="KEYEXPR")
     return parser.parse_args(argv)
 
@@ -52,8 +58,11 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
 class Heard:
     """What one key expression brought: (stamp, delay) per message, and whether it ended."""
 
-    def __init__(self, since: float, on_end: Callable[[], None]) -> None:
+    def __init__(
+        self, since: float, on_end: Callable[[], None], each: Callable[[float], None] | None
+    ) -> None:
         self.since = since
+        self._each = each
         self.stamps: list[float] = []
         self.delays: list[float] = []
         self.ended = False
@@ -66,15 +75,23 @@ class Heard:
             return
         self.stamps.append(message.time)
         self.delays.append(time.monotonic() - self.since - message.time)
+        if self._each is not None:
+            self._each(message.time)
 
-    def summary(self) -> dict[str, float | int]:
+    def summary(self, key_expr: str, stats: TransportStats) -> dict[str, float | int]:
         ordered = sorted(self.stamps)
         gaps = [later - earlier for earlier, later in itertools.pairwise(ordered)]
+        stale = sum(
+            n
+            for (key, why), n in stats.dropped.items()
+            if why == "stale" and matches(key_expr, key)
+        )
         return {
             "count": len(self.delays),
             "max_delay_ms": round(1000.0 * max(self.delays, default=0.0), 2),
             "median_delay_ms": round(1000.0 * statistics.median(self.delays or [0.0]), 2),
             "max_gap_ms": round(1000.0 * max(gaps, default=0.0), 2),
+            "stale": stale,
         }
 
 
@@ -84,14 +101,21 @@ async def serve(args: argparse.Namespace) -> None:
     for signum in (signal.SIGTERM, signal.SIGINT):
         loop.add_signal_handler(signum, stop.set)
     keys = MatchKeys(args.match)
-    transport = ZenohTransport.open(args.router, loop=loop)
+    backlog = Backlog() if args.backlog else None
+    transport = ZenohTransport.open(args.router, loop=loop, backlog=backlog)
     done = asyncio.Event()
 
     def on_end() -> None:
         if all(h.ended for h in heard.values()):
             done.set()
 
-    heard = {key_expr: Heard(args.since, on_end) for key_expr in args.key_exprs}
+    def each(stamp: float) -> None:
+        print(f"listener {args.name} got {stamp!r}", flush=True)
+
+    heard = {
+        key_expr: Heard(args.since, on_end, each if args.each else None)
+        for key_expr in args.key_exprs
+    }
     try:
         for key_expr, handler in heard.items():
             transport.subscribe(key_expr, handler, Message)
@@ -100,7 +124,9 @@ async def serve(args: argparse.Namespace) -> None:
         waits = {asyncio.ensure_future(done.wait()), asyncio.ensure_future(stop.wait())}
         await asyncio.wait(waits, return_when=asyncio.FIRST_COMPLETED)
         if done.is_set():
-            figures = {key_expr: h.summary() for key_expr, h in heard.items()}
+            figures = {
+                key_expr: h.summary(key_expr, transport.stats) for key_expr, h in heard.items()
+            }
             print(f"listener {args.name} heard {json.dumps(figures)}", flush=True)
         await stop.wait()
         for pending in waits:
