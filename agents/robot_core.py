@@ -104,6 +104,7 @@ class RobotCore:
         self._clock = clock
         self._call_soon = call_soon
         self._pending: Percept | None = None
+        self._pending_since: float | None = None  # when the pending percept came (clock)
         self._team_robot = re.compile(rf"^{re.escape(spec.team)}-([1-9][0-9]{{0,5}})$")
         self._failed: set[str] = set()
         self._logged: set[str] = set()
@@ -154,6 +155,8 @@ class RobotCore:
         if not first:
             self.transport.stats.dropped[(key, "superseded")] += 1
         self._pending = percept
+        if self._clock is not None:
+            self._pending_since = self._clock()
         if first:
             if self._call_soon is None:
                 self._answer_pending()
@@ -164,7 +167,7 @@ class RobotCore:
     def _answer_pending(self) -> None:
         percept, self._pending = self._pending, None
         if percept is not None:
-            self._answer(percept)
+            self._answer(percept, self._pending_since)
 
     def answer(self, percept: Percept) -> MotorCommand | None:
         """Run the brain on `percept`, publish command, coordination messages and belief,
@@ -175,7 +178,8 @@ class RobotCore:
             return None
         return self._answer(percept)
 
-    def _answer(self, percept: Percept) -> MotorCommand | None:
+    def _answer(self, percept: Percept, since: float | None = None) -> MotorCommand | None:
+        """The answer to `percept`, which came in at `since` on the clock (None: now)."""
         now = (percept.trial, percept.tick, percept.playing)
         last = self.answered
         if last is not None and last[0] == now[0] and now[1:] <= last[1:]:
@@ -183,15 +187,21 @@ class RobotCore:
             return None
         self.answered = now
         self.milestones.mark(percept)
-        started = self._clock() if self._clock is not None else 0.0
+        clock = self._clock
+        if clock is not None and since is None:
+            since = clock()
+        if self._away(since):
+            # It waited here while the process was stopped: the world has moved on.
+            self._drop(self._percept_key, "interrupted", f"tick {percept.tick} came too long ago")
+            return None
         tick = self._guard("on_percept", self.brain.on_percept, percept)
-        if self._clock is not None and self._clock() - started > AWAY_AFTER:
-            # Stopped (SIGSTOP, a stall) while it thought: its answer is to a world long
-            # gone, whose team has written it off meanwhile. None of it goes out (what it
-            # meant to send is repaired as a lost message is); the next percept tells the
-            # brain how long it was away.
+        if self._away(since):
+            # Stopped (SIGSTOP, a stall) while it thought: the answer is to a world long
+            # gone, whose team has written this robot off meanwhile. None of it goes out,
+            # nor what the brain became in it (what it meant to send is repaired as a lost
+            # message is, its state is recorded as the next input leaves it); the next
+            # percept tells the brain how long it was away.
             self._drop(self._percept_key, "interrupted", f"the answer to tick {percept.tick}")
-            self._after_input()
             return None
         command = tick.command if tick is not None else _stop(self.name, percept)
         if command.tick != percept.tick or command.sender != self.name:
@@ -206,6 +216,11 @@ class RobotCore:
             self._publish(self._belief_key, _stamped(belief, self.incarnation))
         self._after_input()
         return command
+
+    def _away(self, since: float | None) -> bool:
+        """Whether the process was away (stopped, stalled) since `since` on its clock."""
+        clock = self._clock
+        return clock is not None and since is not None and clock() - since > AWAY_AFTER
 
     # --- teammates ------------------------------------------------------------------
 

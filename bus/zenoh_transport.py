@@ -254,11 +254,11 @@ class SampleInbox:
             deliver(key, value)
 
 
-def _admitted(backlog: Backlog, sample: zenoh.Sample) -> bool:
+def _admitted(backlog: Backlog, sample: zenoh.Sample, now: float) -> bool:
     stamp = sample.timestamp  # the router's (or an unstamped sample: as fresh as can be told)
     if stamp is None:
         return True
-    return backlog.admits(stamp.get_time_as_ntp64().as_secs_f64(), time.time())
+    return backlog.admits(stamp.get_time_as_ntp64().as_secs_f64(), now)
 
 
 class _Declared:
@@ -416,18 +416,7 @@ class ZenohTransport:
             if not subscription.closed:
                 dispatch.deliver(key_expr, key, payload, handler, expect)
 
-        def stale(key: str, _payload: bytes) -> None:
-            detail = "it waited in the link's buffers while this process was not running"
-            dispatch.drop(key_expr, key, "stale", detail)
-
-        inbox, backlog = self._inbox, self._backlog
-
-        def on_sample(sample: zenoh.Sample) -> None:
-            if backlog is not None and not _admitted(backlog, sample):
-                inbox.put((stale, str(sample.key_expr), b""))
-                return
-            inbox.put((deliver, str(sample.key_expr), sample.payload.to_bytes()))
-
+        on_sample = self._receiver(key_expr, deliver)
         # indirect=False: run on Zenoh's receiving thread rather than one thread per
         # subscriber, so messages from one sender keep their order across keys (the callback
         # only appends to the bounded inbox, so it never blocks that thread).
@@ -436,6 +425,40 @@ class ZenohTransport:
         )
         self._owned.append(subscription.declared(declared.undeclare))
         return subscription
+
+    def _receiver(
+        self, key_expr: str, deliver: Callable[[str, bytes], None]
+    ) -> Callable[[zenoh.Sample], None]:
+        """The callback that hands a sample to the inbox, and with a backlog first asks it:
+        neither the link's buffers nor the inbox may hand over what waited there while this
+        process was stopped."""
+        inbox, backlog, dispatch = self._inbox, self._backlog, self._dispatch
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            inbox.put((deliver, str(sample.key_expr), sample.payload.to_bytes()))
+
+        if backlog is None:
+            return on_sample
+
+        def stale(key: str, _payload: object) -> None:
+            detail = "it waited while this process was not running"
+            dispatch.drop(key_expr, key, "stale", detail)
+
+        def deliver_present(key: str, item: tuple[bytes, float]) -> None:
+            payload, came = item
+            if time.time() - came > backlog.after:
+                stale(key, payload)  # stopped with it in the inbox
+            else:
+                deliver(key, payload)
+
+        def on_sample_present(sample: zenoh.Sample) -> None:
+            key, now = str(sample.key_expr), time.time()
+            if _admitted(backlog, sample, now):
+                inbox.put((deliver_present, key, (sample.payload.to_bytes(), now)))
+            else:
+                inbox.put((stale, key, None))
+
+        return on_sample_present
 
     def declare_liveliness(self, key: str) -> _Declared:
         self._check_open()
