@@ -334,7 +334,8 @@ class CBRAttacker:
 
     def _estimate(self, percept: Percept) -> View:
         """The percept as the filters see it: the brain's view of this tick."""
-        pose = self.pose_filter.update(percept.pose, percept.time, self._commanded)
+        holding = self._view is not None and self._view.holding
+        pose = self.pose_filter.update(percept.pose, percept.time, self._commanded, holding)
         ball = self.ball_filter.update(percept.ball, percept.time)
         self._opponent_estimates = self.opponent_filter.update(percept.opponents, percept.time)
         self._pose_sigma, self._ball_sigma = pose.sigma, ball.sigma

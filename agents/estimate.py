@@ -35,6 +35,9 @@ from dataclasses import dataclass
 from bus.messages import BallPercept, MotorCommand, RobotReport
 from field_sim.geometry import BALL_DECELERATION, CONTROL_PERIOD, MAX_TURN_RATE, wrap_angle
 
+# The walk engine the robot commands (the simulator runs it for the body): its odometry.
+from field_sim.motion import clip_rates, goto_rates
+
 Point = tuple[float, float]
 
 NOISE_WINDOW = 15
@@ -51,6 +54,9 @@ ROBOT_ANGULAR_ACCELERATION = 10.0
 # What still moves a robot that stands (pushes by others): mm per √s, rad per √s.
 STILL_DRIFT = 30.0
 STILL_TURN_DRIFT = 0.05
+# What the walk a robot commanded leaves unsaid of its motion (a teammate in the way, the
+# turn within the tick, its heading's error): mm per √s.
+WALK_DRIFT = 100.0
 # A track's first rate is unknown within about this (mm/s or rad/s: a loose prior).
 _INITIAL_RATE_SPREAD = 500.0
 # A sample is regular (usable for the noise level) when it follows the last one by about
@@ -222,11 +228,17 @@ class _Track:
         self.value = None
 
     def update(
-        self, sample: tuple[float, ...], time: float, rate: tuple[float, ...] | None = None
+        self,
+        sample: tuple[float, ...],
+        time: float,
+        rate: tuple[float, ...] | None = None,
+        drift: float | None = None,
     ) -> tuple[float, ...]:
         """The estimate after `sample`; `rate`: the quantity's rate since the last sample,
-        where the robot's own command says it (nought for a robot that stands)."""
-        if rate is None or self.value is None:
+        where the robot's own command says it (nought for a robot that stands), within
+        `drift` (per √s; None: a robot that stands, whose rate is exact but for a push)."""
+        # A walk's rate is not exact enough to tell the noise by: as for an unknown rate.
+        if rate is None or self.value is None or drift is not None:
             if not self.odometry_only:
                 self.noise.add(time, sample)
         elif _REGULAR[0] <= time - self.time <= _REGULAR[1]:
@@ -252,7 +264,7 @@ class _Track:
             # Exactly the measurement: perfect percepts stay as they are.
             self.value, self.sigma = sample, 0.0
             return sample
-        predicted = self._predict(dt, rate)
+        predicted = self._predict(dt, rate, drift)
         residual = [
             wrap_angle(z - p) if self.angular else z - p
             for z, p in zip(sample, predicted, strict=True)
@@ -270,12 +282,15 @@ class _Track:
         self.sigma = math.sqrt(self._pp)
         return self.value
 
-    def _predict(self, dt: float, rate: tuple[float, ...] | None) -> tuple[float, ...]:
+    def _predict(
+        self, dt: float, rate: tuple[float, ...] | None, drift: float | None
+    ) -> tuple[float, ...]:
         """The value `dt` on, the covariance moved on with it."""
         assert self.value is not None
         if rate is not None:
             self.rate = rate
-            drift = STILL_TURN_DRIFT if self.angular else STILL_DRIFT
+            if drift is None:
+                drift = STILL_TURN_DRIFT if self.angular else STILL_DRIFT
             self._pp, self._pv, self._vv = self._pp + drift * drift * dt, 0.0, 0.0
             return tuple(v + r * dt for v, r in zip(self.value, rate, strict=True))
         q = self.acceleration * self.acceleration
@@ -301,14 +316,44 @@ class PoseFilter:
         self._heading.reset()
 
     def update(
-        self, pose: tuple[float, float, float], time: float, commanded: MotorCommand | None = None
+        self,
+        pose: tuple[float, float, float],
+        time: float,
+        commanded: MotorCommand | None = None,
+        holding: bool = False,
     ) -> PoseEstimate:
         """The estimate after this tick's sample of the robot's own pose; `commanded`: the
-        robot's command since the last sample (its odometry: what it says of the motion)."""
+        robot's command since the last sample (its odometry: what it says of the motion),
+        given `holding` the ball then (a robot with the ball walks slower)."""
         moved, turned = _odometry(commanded)
-        x, y = self._position.update((pose[0], pose[1]), time, moved)
+        walked = None if moved is not None else self._walk(commanded, holding)
+        if walked is not None:
+            x, y = self._position.update((pose[0], pose[1]), time, walked, WALK_DRIFT)
+        else:
+            x, y = self._position.update((pose[0], pose[1]), time, moved)
         (theta,) = self._heading.update((pose[2],), time, turned)
         return PoseEstimate((x, y, theta), self._position.sigma, self._heading.sigma)
+
+    def _walk(self, command: MotorCommand | None, holding: bool) -> Point | None:
+        """The velocity (mm/s, on the field) at which `command` walks the robot: the walk
+        engine's, from where the robot believed it stood (a go-to) or its heading's estimate
+        (rates); None for a command that is not a walk."""
+        if command is None:
+            return None
+        if command.action == "goto" and command.target is not None and command.believed:
+            bx, by, btheta = command.believed
+            tx, ty, ttheta = command.target
+            believed = (float(bx), float(by), float(btheta))
+            target = (float(tx), float(ty), float(ttheta))
+            rates = goto_rates(believed, target, holding_ball=holding)
+            heading = believed[2]
+        elif command.action == "walk" and self._heading.value is not None:
+            rates = clip_rates(command.vx, command.vy, command.omega, holding_ball=holding)
+            heading = self._heading.value[0]
+        else:
+            return None
+        cos_t, sin_t = math.cos(heading), math.sin(heading)
+        return (cos_t * rates.vx - sin_t * rates.vy, sin_t * rates.vx + cos_t * rates.vy)
 
 
 # Commands the world performs standing.

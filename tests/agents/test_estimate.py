@@ -9,7 +9,8 @@ import pytest
 
 from agents.estimate import BallFilter, NoiseLevel, OpponentFilter, PoseFilter
 from bus.messages import Abort, BallPercept, MotorCommand, RobotReport
-from field_sim.geometry import wrap_angle
+from field_sim.geometry import CONTROL_PERIOD, wrap_angle
+from field_sim.motion import goto_rates, target_from_belief
 from tests.agents.harness import Team
 
 DT = 0.1
@@ -195,3 +196,39 @@ def _drift_aborts(filtered: bool, seed: int) -> list[str]:
 def test_with_250mm_of_noise_the_filter_keeps_the_case_the_raw_samples_abort(seed: int) -> None:
     assert _drift_aborts(filtered=True, seed=seed) == []
     assert len(_drift_aborts(filtered=False, seed=seed)) >= 20
+
+
+def _walking_error(commanded: bool, seed: int) -> float:
+    """The mean position error over 3 s of go-tos under 100 mm of noise (a new target every
+    0.6 s, as a robot's plans change), the robot walked by the simulator's walk engine from
+    where it believes it stands."""
+    rng = np.random.default_rng(seed)
+    pose = PoseFilter()
+    true = (-1500.0, -500.0, 0.3)
+    command: MotorCommand | None = None
+    errors = []
+    for tick in range(150):
+        if tick % 30 == 0:
+            target = (rng.uniform(-2000, 2000), rng.uniform(-1200, 1200), rng.uniform(-3, 3))
+        sample = (true[0] + rng.normal(0.0, 100.0), true[1] + rng.normal(0.0, 100.0), true[2])
+        estimate = pose.update(sample, tick * CONTROL_PERIOD, command if commanded else None)
+        if tick >= 25:
+            errors.append(math.dist(estimate.pose[:2], true[:2]))
+        command = MotorCommand(
+            "attack-1", tick * CONTROL_PERIOD, tick, "goto", target=target, believed=estimate.pose
+        )
+        goal = target_from_belief(target, estimate.pose, true)
+        rates = goto_rates(true, goal, holding_ball=False)
+        c, s = math.cos(true[2]), math.sin(true[2])
+        true = (
+            true[0] + (c * rates.vx - s * rates.vy) * CONTROL_PERIOD,
+            true[1] + (s * rates.vx + c * rates.vy) * CONTROL_PERIOD,
+            wrap_angle(true[2] + rates.omega * CONTROL_PERIOD),
+        )
+    return float(np.mean(errors))
+
+
+def test_a_walking_robot_knows_where_it_is_from_the_walk_it_commanded() -> None:
+    told = np.mean([_walking_error(True, seed) for seed in range(40)])
+    guessed = np.mean([_walking_error(False, seed) for seed in range(40)])
+    assert told < 0.8 * guessed  # 50 mm against 69
