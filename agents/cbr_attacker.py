@@ -89,8 +89,10 @@ class CBRAttacker:
         self.defending = defending
         self.positioning = positioning
         self.mates = TeamView(name)
-        self.protocol = Coordination(name, case_base, defending, positioning)
-        self.default = ReactivePlayer(defending)
+        # One clock of the ball held, whatever plays it: a case, the next one, the default.
+        self.held = skills.HoldClock()
+        self.protocol = Coordination(name, case_base, defending, positioning, self.held)
+        self.default = ReactivePlayer(defending, self.held)
         self.ball_filter = BallFilter()
         self.pose_filter = PoseFilter()
         self.opponent_filter = OpponentFilter()
@@ -155,6 +157,7 @@ class CBRAttacker:
         self._percept = percept
         self.protocol.now = percept.time
         view = self._estimate(percept)
+        self.held.update(view)
         if not percept.playing:
             self.protocol.pause()
             command = view.command("stop")

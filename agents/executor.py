@@ -93,7 +93,11 @@ class Outcome:
 
 
 class SequenceExecutor:
-    def __init__(self, play: Play, me: str, started: float) -> None:
+    def __init__(
+        self, play: Play, me: str, started: float, held: skills.HoldClock | None = None
+    ) -> None:
+        """`held`: the robot's hold clock (the limit counts from its grab, not from this
+        case's start)."""
         self.play = play
         self.me = me
         self.sequence: Sequence[Action] = play.case.actions[play.role]
@@ -101,7 +105,7 @@ class SequenceExecutor:
         self.action_started = started
         self.pass_seen = False
         self._kicked = False
-        self._held = skills.HoldClock()
+        self._held = held if held is not None else skills.HoldClock()
         self._opponents: Sequence[Point] = ()
 
     @property

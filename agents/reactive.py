@@ -74,18 +74,19 @@ class Mate:
 
 
 class ReactivePlayer:
-    def __init__(self, defending: Goal = "yellow") -> None:
+    def __init__(self, defending: Goal = "yellow", held: skills.HoldClock | None = None) -> None:
+        """`held`: the robot's hold clock, when a brain plays this beside other plans."""
         self.defending = defending
         self.backups = 0
         self._backing = False
         self._dodge: _Dodge | None = None
-        self._held = skills.HoldClock()
+        self._held = held if held is not None else skills.HoldClock()
 
     def reset(self) -> None:
         self.backups = 0
         self._backing = False
         self._dodge = None
-        self._held = skills.HoldClock()
+        self._held.reset()
 
     def act(
         self,

@@ -100,9 +100,16 @@ class Coordination:
     """The epoch, the case and the FSM state of robot `name`, and the messages it sends."""
 
     def __init__(
-        self, name: str, case_base: CaseBase, defending: Goal, positioning: Positioning
+        self,
+        name: str,
+        case_base: CaseBase,
+        defending: Goal,
+        positioning: Positioning,
+        held: skills.HoldClock | None = None,
     ) -> None:
+        """`held`: the robot's hold clock, which every case's executor counts with."""
         self.name = name
+        self.held = held if held is not None else skills.HoldClock()
         self.case_base = case_base
         self.defending = defending
         self.positioning = positioning
@@ -316,7 +323,7 @@ class Coordination:
         else:
             go = set(reuse.roles) <= reuse.ready
         if go:
-            reuse.executor = SequenceExecutor(reuse.play, self.name, self.now)
+            reuse.executor = SequenceExecutor(reuse.play, self.name, self.now, self.held)
             self._enter("EXECUTE")
 
     # --- helpers ----------------------------------------------------------------------

@@ -297,10 +297,15 @@ def aim_and_kick(
 
 
 class HoldClock:
-    """How long the robot has held the ball (brains keep one: skills keep no state)."""
+    """How long the robot has held the ball (brains keep one: skills keep no state). One
+    robot has one: the league's limit counts from the grab, whatever the robot's plans did
+    meanwhile (a case aborted, another retrieved, the default play in between)."""
 
     def __init__(self) -> None:
         self.since: float | None = None
+
+    def reset(self) -> None:
+        self.since = None
 
     def update(self, view: View) -> None:
         if not view.holding:

@@ -7,7 +7,7 @@ from dataclasses import replace
 import pytest
 
 from agents.executor import Play, SequenceExecutor, _blocked
-from agents.skills import View
+from agents.skills import HoldClock, View
 from field_sim.geometry import HOLD_DISTANCE, kick_segment
 from tests.agents.harness import case_base, percept
 
@@ -69,3 +69,26 @@ def test_a_dribble_ends_when_the_ball_has_been_held_as_long_as_the_league_allows
         seen = View.of(percept("attack-1", pose, mouth, tick=tick, holding=True))
         outcome = executor.step(seen, {}, [])
     assert outcome.abort is None and outcome.command.action == action
+
+
+@pytest.mark.parametrize(
+    ("shared", "action"),
+    [(True, "kick"), (False, "goto")],
+    ids=["the-robots-clock", "a-clock-of-its-own"],
+)
+def test_the_league_limit_counts_from_the_grab_not_from_the_case_now_played(
+    shared: bool, action: str
+) -> None:
+    # Grabbed at 1 s under one case, which was then given up; the next case's executor
+    # starts at 3.6 s with the ball still held: 2.6 s held, the limit is near.
+    case = case_base(DRIBBLE_CASE)["carry"]
+    play = Play(case, 0, {"attack-1": 0}, (0.0, 0.0), "yellow")
+    held = HoldClock()
+    pose = (-200.0, 0.0, 0.0)
+    mouth = (-200.0 + HOLD_DISTANCE, 0.0)
+    first = SequenceExecutor(play, "attack-1", started=1.0, held=held)
+    first.step(View.of(percept("attack-1", pose, mouth, tick=10, holding=True)), {}, [])
+    later = View.of(percept("attack-1", pose, mouth, tick=37, holding=True))
+    held.update(later)  # the brain's, every tick
+    executor = SequenceExecutor(play, "attack-1", started=3.6, held=held if shared else None)
+    assert executor.step(later, {}, []).command.action == action
