@@ -108,7 +108,7 @@ class ReactivePlayer:
         holder = next((m for m in mates if m.has_ball), None)
         if teammate_busy:
             self._backing = False
-            return self._support(view)
+            return self._support(view, mates)
         if holder is not None:
             if not self._backing:
                 self._backing = True
@@ -122,14 +122,23 @@ class ReactivePlayer:
             view, skills.heading_to(view.ball, skills.goal_centre(self.defending))
         )
 
-    def _support(self, view: View) -> MotorCommand:
+    def _support(self, view: View, busy: Sequence[Mate] = ()) -> MotorCommand:
         """Stand off the ball, behind it and to the side nearer the field's middle (where
-        the ball will be, if it rolls)."""
+        the ball will be, if it rolls), or the other side when the teammate going for the
+        ball (`busy`: those playing it) is nearer that one: not in its way to the ball."""
         sign = 1.0 if self.defending == "yellow" else -1.0
         bx, by = skills.ball_rest(view)
-        side = -1.0 if by > 0 else 1.0
-        spot = (bx - sign * SUPPORT_BEHIND, by + side * SUPPORT_ASIDE)
-        return skills.go_to(view, skills.clamp_to_field(spot, 200.0))
+        middle = -1.0 if by > 0 else 1.0
+        spots = [
+            (bx - sign * SUPPORT_BEHIND, by + side * SUPPORT_ASIDE) for side in (middle, -middle)
+        ]
+        spots = [skills.clamp_to_field(spot, 200.0) for spot in spots]
+        getter = min(busy, key=lambda m: math.dist(m.position, (bx, by)), default=None)
+        if getter is not None and math.dist(getter.position, spots[0]) < math.dist(
+            getter.position, spots[1]
+        ):
+            spots.reverse()
+        return skills.go_to(view, spots[0])
 
     def _back_up(self, view: View, holder: Mate | None) -> MotorCommand:
         away_from = holder.position if holder is not None else view.ball

@@ -50,6 +50,27 @@ def test_a_robot_whose_teammate_has_the_ball_backs_up_once_per_possession() -> N
     assert player.backups == 2
 
 
+@pytest.mark.parametrize(
+    ("getter", "spot"),
+    [
+        ((-600.0, -200.0), (-500.0, 1200.0)),  # coming from behind on the middle's side
+        ((-600.0, 1500.0), (-500.0, -200.0)),  # from the other side: the middle's spot
+    ],
+    ids=["the-getter-is-on-the-middles-side", "the-getter-is-on-the-other-side"],
+)
+def test_a_robot_supporting_a_case_stands_off_the_ball_out_of_its_getters_way(
+    getter: tuple[float, float], spot: tuple[float, float]
+) -> None:
+    # The ball at (0, 500): the spot 500 mm behind it and 700 mm aside, towards the middle
+    # (y -200) unless the teammate going for the ball is nearer that one.
+    mate = [Mate("attack-2", getter, False)]
+    command = ReactivePlayer().act(
+        view((-1500.0, 0.0, 0.0), (0.0, 500.0)), mate, [], teammate_busy=True
+    )
+    assert command.action == "goto" and command.target is not None
+    assert command.target[:2] == pytest.approx(spot)
+
+
 def test_with_the_ball_and_the_way_clear_it_shoots_at_the_goal() -> None:
     player = ReactivePlayer()
     command = player.act(
