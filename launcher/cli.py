@@ -60,13 +60,18 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """Every command's parser; with `only`, just that command's module is imported and its
+    parser filled in (the others keep their one line of help, all the front door's own
+    `--help` shows): a service or a command starts without importing every package."""
     parser = _Parser(prog="cbrsoccer", description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name, module_name, help_text in COMMANDS:
-        module = importlib.import_module(module_name)
         command = sub.add_parser(name, help=help_text, description=help_text)
+        if only is not None and name != only:
+            continue
+        module = importlib.import_module(module_name)
         module.configure(command)
         if name in CHAOS_SERVICES:
             command.add_argument(
@@ -92,9 +97,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _dispatch(argv: Sequence[str] | None) -> int:
-    parser = build_parser()
+    words = list(sys.argv[1:] if argv is None else argv)
+    # The command is the first word that is not an option (the front door's own are flags).
+    chosen = next((w for w in words if not w.startswith("-")), "")
+    parser = build_parser(chosen)
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(words)
     except UsageError as error:
         print(error, file=sys.stderr)
         return 2

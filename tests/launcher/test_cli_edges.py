@@ -56,3 +56,29 @@ def test_a_closed_pipe_ends_the_command_quietly(
     stderr = process.stderr.read()
     process.stderr.close()
     assert (process.wait(timeout=60), stderr) == (status, b"")
+
+
+@pytest.mark.parametrize(
+    ("argv", "imported"),
+    [
+        (["--help"], []),
+        (["scoreboard", "--help"], ["launcher.scoreboard_cli"]),
+        (["cases", "--help"], ["launcher.cases_cli"]),
+    ],
+    ids=["front-door", "scoreboard", "cases"],
+)
+def test_a_command_imports_its_own_module_and_no_other_commands(
+    argv: list[str], imported: list[str]
+) -> None:
+    # Every process of a match starts through the front door: it must not pay for the
+    # transport, the case engine and the simulator when it is the scoreboard.
+    probe = (
+        "import contextlib, io, sys\n"
+        "from launcher.cli import COMMANDS, main\n"
+        f"with contextlib.redirect_stdout(io.StringIO()): main({argv!r})\n"
+        "print(sorted(m for _, m, _ in COMMANDS if m in sys.modules))\n"
+    )
+    result = subprocess.run(
+        [PYTHON, "-c", probe], capture_output=True, text=True, cwd=REPO, timeout=60
+    )
+    assert (result.returncode, result.stdout) == (0, f"{sorted(imported)!r}\n")
