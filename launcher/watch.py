@@ -1,10 +1,12 @@
 """`cbrsoccer watch`: a live view of a running match in the browser.
 
     cbrsoccer watch --router tcp/127.0.0.1:7447 --match local [--http 127.0.0.1:8080]
+        [--credentials FILE] [--tls-ca FILE --tls-cert FILE --tls-key FILE]
 
 Subscribes to the match over Zenoh (read-only: it publishes nothing, and its session is
-opened by `bus.zenoh_transport.ZenohTransport.open` like every service's, so a secured bus
-gives it a watcher's credentials there) and serves a page (`launcher/watch_page/`, plain
+opened by `bus.zenoh_transport.ZenohTransport.open` like every service's: on a secured
+router it proves who it is with the watcher's credentials, `--credentials` and/or the TLS
+files, as any service does) and serves a page (`launcher/watch_page/`, plain
 HTML, SVG and JavaScript, no build step) at the `--http` address: the field to scale, the
 robots and the ball, each robot's FSM state, the current epoch, coordinator and case with
 its adapted positions, the faults as they are seen, the last trial's outcome and the
@@ -28,7 +30,7 @@ import sys
 from importlib import resources
 from typing import TYPE_CHECKING, Any, Final
 
-from bus.command import add_connect_timeout
+from bus.command import add_connect_timeout, add_security_flags
 from bus.zenoh_transport import DEFAULT_ENDPOINT
 
 if TYPE_CHECKING:
@@ -64,6 +66,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help=f"where to serve the page (default {DEFAULT_HTTP}; port 0: a free one)",
     )  # fmt: skip
     add_connect_timeout(parser)
+    add_security_flags(parser)
 
 
 def page() -> str:
@@ -146,6 +149,7 @@ class WatchServer:
 
 
 def run(args: argparse.Namespace) -> int:
+    from bus.command import client_security
     from bus.errors import BusError
     from bus.keys import MatchKeys
     from bus.zenoh_transport import check_endpoint
@@ -153,25 +157,31 @@ def run(args: argparse.Namespace) -> int:
     try:
         keys = MatchKeys(args.match)
         check_endpoint(args.router)
+        security = client_security(args)
     except BusError as error:
         return _fail(str(error))
-    return asyncio.run(_watch(args, keys))
+    return asyncio.run(_watch(args, keys, security))
 
 
-async def _watch(args: argparse.Namespace, keys: object) -> int:
+async def _watch(args: argparse.Namespace, keys: object, security: object) -> int:
+    from bus.credentials import ClientSecurity
     from bus.errors import TransportError
     from bus.keys import MatchKeys
     from bus.zenoh_transport import ZenohTransport
     from launcher.live import LiveState, follow
 
-    assert isinstance(keys, MatchKeys)
+    assert isinstance(keys, MatchKeys) and isinstance(security, ClientSecurity)
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(signum, stop.set)
     try:
         transport = await asyncio.to_thread(
-            ZenohTransport.open, args.router, loop=loop, connect_timeout=args.connect_timeout
+            ZenohTransport.open,
+            args.router,
+            loop=loop,
+            connect_timeout=args.connect_timeout,
+            security=security,
         )
     except TransportError as error:
         return _fail(str(error))
