@@ -124,8 +124,8 @@ class ReactivePlayer:
 
     def _support(self, view: View, busy: Sequence[Mate] = ()) -> MotorCommand:
         """Stand off the ball, behind it and to the side nearer the field's middle (where
-        the ball will be, if it rolls), or the other side when the teammate going for the
-        ball (`busy`: those playing it) is nearer that one: not in its way to the ball."""
+        the ball will be, if it rolls), or the other side when that one is nearer the way
+        of the teammate going for the ball (`busy`: those playing it): not in its way."""
         sign = 1.0 if self.defending == "yellow" else -1.0
         bx, by = skills.ball_rest(view)
         middle = -1.0 if by > 0 else 1.0
@@ -134,10 +134,10 @@ class ReactivePlayer:
         ]
         spots = [skills.clamp_to_field(spot, 200.0) for spot in spots]
         getter = min(busy, key=lambda m: math.dist(m.position, (bx, by)), default=None)
-        if getter is not None and math.dist(getter.position, spots[0]) < math.dist(
-            getter.position, spots[1]
-        ):
-            spots.reverse()
+        if getter is not None:
+            way = (getter.position, (bx, by))
+            if _off_way(spots[0], *way) < _off_way(spots[1], *way):
+                spots.reverse()
         return skills.go_to(view, spots[0])
 
     def _back_up(self, view: View, holder: Mate | None) -> MotorCommand:
@@ -213,3 +213,16 @@ class ReactivePlayer:
             if math.cos(math.atan2(o[1] - view.ball[1], o[0] - view.ball[0]) - to_goal) > 0.3
         ]
         return min(ahead, key=lambda o: math.dist(o, view.ball)) if ahead else None
+
+
+def _off_way(point: Point, start: Point, end: Point) -> float:
+    """How far `point` is from the segment `start`-`end`."""
+    dx, dy = end[0] - start[0], end[1] - start[1]
+    length2 = dx * dx + dy * dy
+    t = (
+        0.0
+        if length2 == 0.0
+        else ((point[0] - start[0]) * dx + (point[1] - start[1]) * dy) / length2
+    )
+    t = min(max(t, 0.0), 1.0)
+    return math.dist(point, (start[0] + t * dx, start[1] + t * dy))
