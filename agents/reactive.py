@@ -47,6 +47,9 @@ HOLD_PATIENCE = 2.0
 YIELD_MARGIN = 150.0
 SUPPORT_BEHIND = 500.0
 SUPPORT_ASIDE = 700.0
+# A support spot nearer than this to a teammate's way to the ball is in its way (two robots'
+# bodies and a margin).
+SUPPORT_CLEARANCE = 400.0
 # A robot backing up keeps this far from the ball.
 BACK_UP_DISTANCE = 900.0
 
@@ -124,8 +127,9 @@ class ReactivePlayer:
 
     def _support(self, view: View, busy: Sequence[Mate] = ()) -> MotorCommand:
         """Stand off the ball, behind it and to the side nearer the field's middle (where
-        the ball will be, if it rolls), or the other side when that one is nearer the way
-        of the teammate going for the ball (`busy`: those playing it): not in its way."""
+        the ball will be, if it rolls), or the other side when that one is in the way of the
+        teammate going for the ball (`busy`: those playing it), within SUPPORT_CLEARANCE of
+        its way there."""
         sign = 1.0 if self.defending == "yellow" else -1.0
         bx, by = skills.ball_rest(view)
         middle = -1.0 if by > 0 else 1.0
@@ -136,7 +140,8 @@ class ReactivePlayer:
         getter = min(busy, key=lambda m: math.dist(m.position, (bx, by)), default=None)
         if getter is not None:
             way = (getter.position, (bx, by))
-            if _off_way(spots[0], *way) < _off_way(spots[1], *way):
+            near = _off_way(spots[0], *way)
+            if near < SUPPORT_CLEARANCE and near < _off_way(spots[1], *way):
                 spots.reverse()
         return skills.go_to(view, spots[0])
 
