@@ -82,6 +82,7 @@ class RobotProcess(RobotCore):
         call_soon: Callable[[Callable[[], None]], object] | None = None,
         team_messages: bool = True,
         clock: Callable[[], float] | None = None,
+        heard: Callable[[str], bool] | None = None,
     ) -> None:
         self._loop = loop
         watch = None if observe is None else (lambda _core: observe(self))
@@ -97,6 +98,7 @@ class RobotProcess(RobotCore):
             cases=cases,
             team_messages=team_messages,
             clock=clock,
+            heard=heard,
         )
 
     def _soon(self, callback: Callable[[], None]) -> object:
@@ -162,6 +164,9 @@ async def serve(
             # every team message): a teammate's belief each tick would only cost them.
             team_messages=spec.role == "attacker" or not plain,
             clock=time.monotonic,
+            # Zenoh's own answer, from the subscriptions it knows of (it would not send a
+            # sample nobody subscribes to either); a fault plan's wrapper sees every belief.
+            heard=transport.subscribed if plain else None,
         )
         # Nothing reaches the brain before it is on the bus and has said so.
         with transport.hold():

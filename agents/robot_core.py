@@ -77,6 +77,7 @@ class RobotCore:
         cases: str | None = None,
         team_messages: bool = True,
         clock: Callable[[], float] | None = None,
+        heard: Callable[[str], bool] | None = None,
     ) -> None:
         """`emit` prints milestone lines; `observe` (benchmarks, tests) is called after
         every input the brain handled; `timeline` gets this robot's part of the run's
@@ -85,9 +86,12 @@ class RobotCore:
         `team_messages` the robot does not subscribe to its teammates' beliefs and
         coordination (a brain that ignores them: the robot process's keepers). With a
         `clock` (a process's monotonic seconds), an answer that took longer than
-        `bus.staleness.AWAY_AFTER` is dropped: the process was stopped in the middle of it."""
+        `bus.staleness.AWAY_AFTER` is dropped: the process was stopped in the middle of it.
+        `heard(key)` says whether anyone subscribes to `key` now (default: someone always
+        does): a belief nobody would receive is not made."""
         self.spec = spec
         self.team_messages = team_messages
+        self._heard = heard
         self.cases = cases
         self.name = spec.name
         self.brain = brain
@@ -211,9 +215,12 @@ class RobotCore:
             command = _stop(self.name, percept)
             self._publish(self._cmd_key, command)
         self._publish_coordination(tick.messages if tick is not None else [])
-        belief = self._guard("belief", self.brain.belief)
-        if belief is not None:
-            self._publish(self._belief_key, _stamped(belief, self.incarnation))
+        # A keeper's belief has no listener but a live view or a link plan's nemesis, when
+        # there is one: without, Zenoh would not send it, so it is not made and encoded.
+        if self._heard is None or self._heard(self._belief_key):
+            belief = self._guard("belief", self.brain.belief)
+            if belief is not None:
+                self._publish(self._belief_key, _stamped(belief, self.incarnation))
         self._after_input()
         return command
 

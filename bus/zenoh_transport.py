@@ -392,6 +392,27 @@ class ZenohTransport:
         if self._closed:
             self.stats.dropped[(key, "closed")] += 1
             return
+        publisher = self._publisher(key)
+        try:
+            publisher.put(payload)
+        except zenoh.ZError as error:
+            self._dispatch.drop(key, key, "publish_failed", zenoh_reason(error))
+            return
+        self.stats.published[key] += 1
+
+    def subscribed(self, key: str) -> bool:
+        """Whether a subscriber to `key` is known to this session now (Zenoh's matching
+        status: what decides whether a put on `key` leaves the process at all; it follows a
+        new or gone subscriber within about a millisecond). False once closed."""
+        if self._closed:
+            return False
+        try:
+            matching: bool = self._publisher(key).matching_status.matching
+        except (zenoh.ZError, AttributeError):  # a Zenoh without matching status
+            return True  # not known: as if someone were there
+        return matching
+
+    def _publisher(self, key: str) -> zenoh.Publisher:
         publisher = self._publishers.get(key)
         if publisher is None:
             keys.check_key_expr(key, concrete=True)
@@ -399,12 +420,7 @@ class ZenohTransport:
                 self.session, key, self._delivery(key), loopback=self._loopback
             )
             self._publishers[key] = publisher
-        try:
-            publisher.put(payload)
-        except zenoh.ZError as error:
-            self._dispatch.drop(key, key, "publish_failed", zenoh_reason(error))
-            return
-        self.stats.published[key] += 1
+        return publisher
 
     def subscribe(self, key_expr: str, handler: MessageHandler[M], expect: type[M]) -> _Declared:
         self._check_open()

@@ -179,6 +179,25 @@ async def test_a_percept_is_answered_command_first_then_coordination_then_belief
     assert isinstance(sent_belief, Belief) and sent_belief.incarnation == "inc-1"
 
 
+async def test_a_belief_nobody_would_hear_is_not_made() -> None:
+    bus = MemoryBus()
+    brain = RecordingBrain()
+    listeners: set[str] = set()
+    robot = RobotProcess(ME, brain, bus.transport("robot"), "inc-1", heard=listeners.__contains__)
+    robot.start()
+    other = bus.transport("test")
+    tap = Tap(other)
+    other.publish(K.percept("attack-1"), percept(5))
+    await tap.until(lambda: any(isinstance(m, MotorCommand) for _, m in tap.got))
+    listeners.add(K.belief("attack", 1))
+    other.publish(K.percept("attack-1"), percept(6))
+    await tap.until(lambda: any(isinstance(m, Belief) for _, m in tap.got))
+    sent = [
+        (type(m).__name__, getattr(m, "tick", None)) for k, m in tap.got if "/percept/" not in k
+    ]
+    assert sent == [("MotorCommand", 5), ("MotorCommand", 6), ("Belief", 6)]
+
+
 async def test_only_the_newest_of_queued_percepts_is_answered_and_never_a_stale_one() -> None:
     rig = Rig()
     for tick in (1, 2, 3):

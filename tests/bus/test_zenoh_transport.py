@@ -82,6 +82,19 @@ async def test_messages_cross_the_router(pair: tuple[ZenohTransport, ZenohTransp
     assert sim.stats.delivered[K.cmd("attack-1")] == 3
 
 
+async def test_a_transport_knows_whether_anyone_subscribes_to_a_key(
+    pair: tuple[ZenohTransport, ZenohTransport],
+) -> None:
+    robot, sim = pair
+    key = K.belief("defend", 1)
+    assert not robot.subscribed(key)
+    await subscribed(robot, sim, K.belief_all("defend"), Collector())
+    assert robot.subscribed(key)
+    assert not robot.subscribed(K.belief("attack", 1))
+    robot.close()
+    assert not robot.subscribed(key)
+
+
 async def test_garbage_is_dropped_and_counted(pair: tuple[ZenohTransport, ZenohTransport]) -> None:
     robot, sim = pair
     got = Collector()
