@@ -125,10 +125,19 @@ def command_problem(command: MotorCommand) -> str | None:
     if command.action not in MOTOR_ACTIONS:
         actions = ", ".join(sorted(MOTOR_ACTIONS))
         return f"unknown action {command.action!r} (expected one of {actions})"
-    for field in ("vx", "vy", "omega"):
-        value = getattr(command, field)
-        if not _is_finite_number(value):
-            return f"{field} must be a finite number, got {value!r}"
+    vx, vy, omega = command.vx, command.vy, command.omega
+    # The common case at once (a simulator checks each robot's command every tick): three
+    # floats whose sum is finite are each finite; anything else is looked at one by one.
+    if not (
+        type(vx) is float
+        and type(vy) is float
+        and type(omega) is float
+        and math.isfinite(vx + vy + omega)
+    ):
+        for field in ("vx", "vy", "omega"):
+            value = getattr(command, field)
+            if not _is_finite_number(value):
+                return f"{field} must be a finite number, got {value!r}"
     if command.action == "goto":
         target = command.target
         if not _is_pose(target):

@@ -63,6 +63,13 @@ from field_sim.snapshot import BodyState, WorldSnapshot, body_state
 __all__ = ["BodyState", "FieldSimulator", "WorldSnapshot"]
 
 SUBSTEPS_PER_TICK = round(geometry.CONTROL_PERIOD / geometry.PHYSICS_SUBSTEP)
+# A pymunk Body's attributes go through a Python `__setattr__` (a typing mixin) before its
+# property: a turning robot's legs are set every substep (some forty times a tick), so
+# `_drive` calls the properties' own functions. The same calls into Chipmunk, bit for bit.
+_body_angle: Any = pymunk.Body.angle.fget
+_body_position: Any = pymunk.Body.position.fget
+_body_velocity: Any = pymunk.Body.velocity.fget
+_set_body_velocity: Any = pymunk.Body.velocity.fset
 GOALIE = robot_name("defend", 2)
 
 
@@ -295,7 +302,7 @@ class FieldSimulator:
             space.step(dt)
             self._substeps += 1
             if holder is None:
-                x, y = ball.position
+                x, y = _body_position(ball)
             else:
                 x, y = holder.hold_point()
             self._watch_lines(x, y)
@@ -437,12 +444,12 @@ class FieldSimulator:
             self._emit("goalie_touch", robot=robot.name, x=bx, y=by, detail="kick")
 
     def _roll(self, ball: pymunk.Body) -> None:
-        vx, vy = ball.velocity
+        vx, vy = _body_velocity(ball)
         if vx == 0.0 and vy == 0.0:
             return
         speed = math.hypot(vx, vy)
         scale = self._kick_model.slowed(speed) / speed
-        ball.velocity = (vx * scale, vy * scale)
+        _set_body_velocity(ball, (vx * scale, vy * scale))
 
     def _watch_lines(self, x: float, y: float) -> None:
         # A move that ends inside the lines crossed none of them (the common case, cheaply).
@@ -526,9 +533,7 @@ class _TickState:
 
 def _drive(robot: SimRobot, rate: BodyRates) -> None:
     """Set the robot's legs walking at its body-frame `rate` for its current heading."""
-    angle = robot.body.angle
+    angle = _body_angle(robot.body)
     cos_a, sin_a = math.cos(angle), math.sin(angle)
-    robot.legs.velocity = (
-        cos_a * rate.vx - sin_a * rate.vy,
-        sin_a * rate.vx + cos_a * rate.vy,
-    )
+    vx, vy = rate.vx, rate.vy
+    _set_body_velocity(robot.legs, (cos_a * vx - sin_a * vy, sin_a * vx + cos_a * vy))
