@@ -261,6 +261,37 @@ def _admitted(backlog: Backlog, sample: zenoh.Sample, now: float) -> bool:
     return backlog.admits(stamp.get_time_as_ntp64().as_secs_f64(), now)
 
 
+class _Matching:
+    """Whether a publisher's key has subscribers, as Zenoh's matching listener last said.
+
+    Asking Zenoh for the status is a call into its runtime that, from a handler on the
+    inline runtime's one thread, took 0.2 ms; the listener is told of each change instead
+    (on Zenoh's thread), and reading the answer costs nothing. The status read once at the
+    start counts only if no change was told meanwhile."""
+
+    def __init__(self, publisher: zenoh.Publisher) -> None:
+        self._lock = threading.Lock()
+        self._told = False
+        self.now = True
+        self._listener = publisher.declare_matching_listener(
+            zenoh.handlers.Callback(self._on_change, indirect=False)
+        )
+        status: bool = publisher.matching_status.matching
+        with self._lock:
+            if not self._told:
+                self.now = status
+
+    def _on_change(self, status: zenoh.MatchingStatus) -> None:
+        with self._lock:
+            self._told = True
+            self.now = bool(status.matching)
+
+    def close(self) -> None:
+        undeclare: Callable[[], object] = self._listener.undeclare
+        with contextlib.suppress(zenoh.ZError):
+            undeclare()
+
+
 class _Declared:
     """A declared subscriber or liveliness token; close() undeclares it, once.
 
@@ -316,6 +347,7 @@ class ZenohTransport:
         self._loopback = loopback
         self._backlog = backlog
         self._publishers: dict[str, zenoh.Publisher] = {}
+        self._matching: dict[str, _Matching] = {}
         self._owned: list[_Declared] = []
         self._closed = False
 
@@ -406,11 +438,14 @@ class ZenohTransport:
         new or gone subscriber within about a millisecond). False once closed."""
         if self._closed:
             return False
-        try:
-            matching: bool = self._publisher(key).matching_status.matching
-        except (zenoh.ZError, AttributeError):  # a Zenoh without matching status
-            return True  # not known: as if someone were there
-        return matching
+        matching = self._matching.get(key)
+        if matching is None:
+            try:
+                matching = _Matching(self._publisher(key))
+            except (zenoh.ZError, AttributeError):  # a Zenoh without matching status
+                return True  # not known: as if someone were there
+            self._matching[key] = matching
+        return matching.now
 
     def _publisher(self, key: str) -> zenoh.Publisher:
         publisher = self._publishers.get(key)
@@ -515,6 +550,9 @@ class ZenohTransport:
         for owned in reversed(self._owned):
             owned.close()
         self._owned.clear()
+        for matching in self._matching.values():
+            matching.close()
+        self._matching.clear()
         for publisher in self._publishers.values():
             undeclare: Callable[[], object] = publisher.undeclare
             with contextlib.suppress(zenoh.ZError):

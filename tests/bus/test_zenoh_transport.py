@@ -88,6 +88,7 @@ async def test_a_transport_knows_whether_anyone_subscribes_to_a_key(
     robot, sim = pair
     key = K.belief("defend", 1)
     assert not robot.subscribed(key)
+    # Zenoh tells the publisher's session of the subscriber before the token declared after it.
     await subscribed(robot, sim, K.belief_all("defend"), Collector())
     assert robot.subscribed(key)
     assert not robot.subscribed(K.belief("attack", 1))
