@@ -28,7 +28,7 @@ brain sees the percepts as they are, so nothing gets worse without noise.
 from __future__ import annotations
 
 import math
-import statistics
+from bisect import bisect_left, insort
 from collections import deque
 from dataclasses import dataclass
 
@@ -69,50 +69,64 @@ _MEDIAN_1D = math.sqrt(6.0) * 0.6744897501960817
 
 
 class NoiseLevel:
-    """A stream's measurement noise σ, from the median of its recent second differences."""
+    """A stream's measurement noise σ, from the median of its recent second differences.
+
+    The window is kept sorted beside its arrival order, so a tick's median is an index, not
+    a sort (the median of the same values as `statistics.median`'s, bit for bit)."""
 
     def __init__(self, floor: float, median_per_sigma: float, angular: bool = False) -> None:
         self.floor = floor
         self._scale = median_per_sigma
         self._angular = angular
         self._last: deque[tuple[float, tuple[float, ...]]] = deque(maxlen=2)
-        self._residuals: deque[float] = deque(maxlen=NOISE_WINDOW)
+        self._residuals: deque[float] = deque()
+        self._sorted: list[float] = []
         self._sigma = 0.0  # of the residuals as they are (read several times a tick)
 
     def reset(self) -> None:
         self._last.clear()
         self._residuals.clear()
+        self._sorted.clear()
         self._sigma = 0.0
 
     def add_residual(self, residual: float) -> None:
         """A difference known to be noise alone, as `add` makes them (of the scale of a
         second difference: √6σ per axis for white noise of σ)."""
-        self._residuals.append(residual)
+        residuals, ordered = self._residuals, self._sorted
+        if len(residuals) == NOISE_WINDOW:
+            del ordered[bisect_left(ordered, residuals.popleft())]
+        residuals.append(residual)
+        insort(ordered, residual)
         self._sigma = self._measure()
 
     def add(self, time: float, sample: tuple[float, ...]) -> None:
-        if self._last and not _REGULAR[0] <= time - self._last[-1][0] <= _REGULAR[1]:
-            self._last.clear()  # a gap: second differences across it mean nothing
-        if len(self._last) == 2:
-            (_, a), (_, b) = self._last
-            d2 = [self._difference(z, y, x) for x, y, z in zip(a, b, sample, strict=True)]
-            self._residuals.append(math.hypot(*d2))
-            self._sigma = self._measure()
-        self._last.append((time, sample))
-
-    def _difference(self, newest: float, middle: float, oldest: float) -> float:
-        if self._angular:
-            return wrap_angle(wrap_angle(newest - middle) - wrap_angle(middle - oldest))
-        return newest - 2.0 * middle + oldest
+        last = self._last
+        if last and not _REGULAR[0] <= time - last[-1][0] <= _REGULAR[1]:
+            last.clear()  # a gap: second differences across it mean nothing
+        if len(last) == 2:
+            (_, a), (_, b) = last
+            if self._angular:
+                d2 = [
+                    wrap_angle(wrap_angle(z - y) - wrap_angle(y - x))
+                    for x, y, z in zip(a, b, sample, strict=True)
+                ]
+            else:
+                d2 = [z - 2.0 * y + x for x, y, z in zip(a, b, sample, strict=True)]
+            self.add_residual(math.hypot(*d2))
+        last.append((time, sample))
 
     @property
     def sigma(self) -> float:
         return self._sigma
 
     def _measure(self) -> float:
-        if len(self._residuals) < 3:
+        ordered = self._sorted
+        n = len(ordered)
+        if n < 3:
             return 0.0
-        sigma = statistics.median(self._residuals) / self._scale
+        half = n // 2
+        median = ordered[half] if n % 2 else (ordered[half - 1] + ordered[half]) / 2
+        sigma = median / self._scale
         return sigma if sigma >= self.floor else 0.0
 
 
