@@ -73,7 +73,11 @@ class BoundedCounter(Counter[T], Generic[T]):
         self._folded: set[T] = set()
 
     def __setitem__(self, entry: T, count: int) -> None:
-        if entry not in self and len(self) - len(self._folded) >= self._limit:
+        # Every message in or out is counted: a known entry (nearly always) is stored at once.
+        if entry in self:
+            dict.__setitem__(self, entry, count)
+            return
+        if len(self) - len(self._folded) >= self._limit:
             entry = self._fold(entry)
             self._folded.add(entry)
             if entry in self:
