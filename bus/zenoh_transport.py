@@ -276,7 +276,7 @@ class _Matching:
         self._listener = publisher.declare_matching_listener(
             zenoh.handlers.Callback(self._on_change, indirect=False)
         )
-        status: bool = publisher.matching_status.matching
+        status = _matching(publisher.matching_status)
         with self._lock:
             if not self._told:
                 self.now = status
@@ -284,12 +284,17 @@ class _Matching:
     def _on_change(self, status: zenoh.MatchingStatus) -> None:
         with self._lock:
             self._told = True
-            self.now = bool(status.matching)
+            self.now = _matching(status)
 
     def close(self) -> None:
         undeclare: Callable[[], object] = self._listener.undeclare
         with contextlib.suppress(zenoh.ZError):
             undeclare()
+
+
+def _matching(status: object) -> bool:
+    """A MatchingStatus's answer (zenoh-python's stubs call the status a bool; it is not)."""
+    return bool(getattr(status, "matching", status))
 
 
 class _Declared:

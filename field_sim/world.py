@@ -66,10 +66,11 @@ SUBSTEPS_PER_TICK = round(geometry.CONTROL_PERIOD / geometry.PHYSICS_SUBSTEP)
 # A pymunk Body's attributes go through a Python `__setattr__` (a typing mixin) before its
 # property: a turning robot's legs are set every substep (some forty times a tick), so
 # `_drive` calls the properties' own functions. The same calls into Chipmunk, bit for bit.
-_body_angle: Any = pymunk.Body.angle.fget
-_body_position: Any = pymunk.Body.position.fget
-_body_velocity: Any = pymunk.Body.velocity.fget
-_set_body_velocity: Any = pymunk.Body.velocity.fset
+_BODY: Any = pymunk.Body
+_body_angle: Any = _BODY.angle.fget
+_body_position: Any = _BODY.position.fget
+_body_velocity: Any = _BODY.velocity.fget
+_set_body_velocity: Any = _BODY.velocity.fset
 GOALIE = robot_name("defend", 2)
 
 
