@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 import pymunk
+from pymunk import _chipmunk_cffi
 
 from bus.messages import (
     MotorCommand,
@@ -63,14 +64,11 @@ from field_sim.snapshot import BodyState, WorldSnapshot, body_state
 __all__ = ["BodyState", "FieldSimulator", "WorldSnapshot"]
 
 SUBSTEPS_PER_TICK = round(geometry.CONTROL_PERIOD / geometry.PHYSICS_SUBSTEP)
-# A pymunk Body's attributes go through a Python `__setattr__` (a typing mixin) before its
-# property: a turning robot's legs are set every substep (some forty times a tick), so
-# `_drive` calls the properties' own functions. The same calls into Chipmunk, bit for bit.
-_BODY: Any = pymunk.Body
-_body_angle: Any = _BODY.angle.fget
-_body_position: Any = _BODY.position.fget
-_body_velocity: Any = _BODY.velocity.fget
-_set_body_velocity: Any = _BODY.velocity.fset
+# A pymunk Body's attributes go through a Python `__setattr__` (a typing mixin) and a
+# Python property before Chipmunk: a turning robot's legs are set every substep (some forty
+# times a tick), so the substeps call Chipmunk's functions on the body as pymunk's
+# properties do (`Body._body`, pymunk 6 and 7). The same calls, bit for bit.
+_CP: Any = _chipmunk_cffi.lib
 GOALIE = robot_name("defend", 2)
 
 
@@ -303,7 +301,8 @@ class FieldSimulator:
             space.step(dt)
             self._substeps += 1
             if holder is None:
-                x, y = _body_position(ball)
+                position = _CP.cpBodyGetPosition(ball._body)
+                x, y = position.x, position.y
             else:
                 x, y = holder.hold_point()
             self._watch_lines(x, y)
@@ -445,12 +444,13 @@ class FieldSimulator:
             self._emit("goalie_touch", robot=robot.name, x=bx, y=by, detail="kick")
 
     def _roll(self, ball: pymunk.Body) -> None:
-        vx, vy = _body_velocity(ball)
+        velocity = _CP.cpBodyGetVelocity(ball._body)
+        vx, vy = velocity.x, velocity.y
         if vx == 0.0 and vy == 0.0:
             return
         speed = math.hypot(vx, vy)
         scale = self._kick_model.slowed(speed) / speed
-        _set_body_velocity(ball, (vx * scale, vy * scale))
+        _CP.cpBodySetVelocity(ball._body, (vx * scale, vy * scale))
 
     def _watch_lines(self, x: float, y: float) -> None:
         # A move that ends inside the lines crossed none of them (the common case, cheaply).
@@ -534,7 +534,7 @@ class _TickState:
 
 def _drive(robot: SimRobot, rate: BodyRates) -> None:
     """Set the robot's legs walking at its body-frame `rate` for its current heading."""
-    angle = _body_angle(robot.body)
+    angle = _CP.cpBodyGetAngle(robot.body._body)
     cos_a, sin_a = math.cos(angle), math.sin(angle)
     vx, vy = rate.vx, rate.vy
-    _set_body_velocity(robot.legs, (cos_a * vx - sin_a * vy, sin_a * vx + cos_a * vy))
+    _CP.cpBodySetVelocity(robot.legs._body, (cos_a * vx - sin_a * vy, sin_a * vx + cos_a * vy))
