@@ -8,7 +8,7 @@ physics' random stream.
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Any, Final, Protocol, TypeVar
 
 import numpy as np
 
@@ -37,15 +37,34 @@ def true_percept(
 ) -> Percept:
     """The exact view of `robot`: `ball` is (x, y, vx, vy)."""
     bx, by, bvx, bvy = ball
-    return Percept(
-        sender=SIMULATOR_NAME,
-        time=time,
-        tick=tick,
-        trial=trial,
-        robot=robot,
-        pose=pose,
-        ball=BallPercept(bx, by, bvx, bvy, seen=True),
-        holding_ball=holding_ball,
-        opponents=opponents,
-        playing=playing,
+    seen = made(BallPercept, {"x": bx, "y": by, "vx": bvx, "vy": bvy, "seen": True, "age": 0.0})
+    return made(
+        Percept,
+        {
+            "sender": SIMULATOR_NAME,
+            "time": time,
+            "tick": tick,
+            "trial": trial,
+            "robot": robot,
+            "pose": pose,
+            "ball": seen,
+            "holding_ball": holding_ball,
+            "opponents": opponents,
+            "playing": playing,
+        },
     )
+
+
+T = TypeVar("T")
+_new: Final = object.__new__
+_set: Final = object.__setattr__
+
+
+def made(cls: type[T], fields: dict[str, Any]) -> T:
+    """A frozen message class from every one of its fields, without its `__init__`, which
+    only stores them, one `object.__setattr__` each (the simulator makes four percepts a
+    tick, on the lockstep's critical path; tests/field_sim/test_percepts.py checks that the
+    result equals the constructor's)."""
+    made = _new(cls)
+    _set(made, "__dict__", fields)
+    return made

@@ -55,7 +55,7 @@ from field_sim.motion import (
     goto_rates,
     target_from_belief,
 )
-from field_sim.percepts import SIMULATOR_NAME, NoiseModel, true_percept
+from field_sim.percepts import SIMULATOR_NAME, NoiseModel, made, true_percept
 from field_sim.profile import WorldProfile, default_profile
 from field_sim.robots import SimRobot
 from field_sim.scenarios import check_spec
@@ -210,7 +210,10 @@ class FieldSimulator:
         if state is None:
             field = self._require_field()
             poses = {robot.name: robot.pose() for robot in self._robot_order}
-            reports = {name: RobotReport(name, *pose) for name, pose in poses.items()}
+            reports = {
+                name: made(RobotReport, {"name": name, "x": x, "y": y, "theta": theta})
+                for name, (x, y, theta) in poses.items()
+            }
             opponents = {
                 team: tuple(reports[r.name] for r in self._robot_order if r.team != team)
                 for team in {robot.team for robot in self._robot_order}
