@@ -58,14 +58,15 @@ def _command(view: Percept, tick: int, rng: np.random.Generator) -> MotorCommand
     )
 
 
-def _run(ticks: int, seed: int) -> tuple[float, int, int]:
-    """Seconds taken, resets and kicks for `ticks` ticks starting from `seed`."""
+def _run(ticks: int, seed: int) -> tuple[float, int, int, float]:
+    """Seconds taken, resets and kicks for `ticks` ticks starting from `seed`, and the
+    thread's CPU seconds (which another process on the core does not add to)."""
     scenario = load_scenario("3")
     sim = FieldSimulator()
     rng = np.random.default_rng(seed)
     sim.reset(scenario, seed)
     resets = kicks = 0
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.thread_time()
     for _ in range(ticks):
         tick = sim.tick
         commands = {name: _command(sim.percept(name), tick, rng) for name in sim.robots}
@@ -75,27 +76,30 @@ def _run(ticks: int, seed: int) -> tuple[float, int, int]:
             seed += 1
             resets += 1
             sim.reset(scenario, seed)
-    return time.perf_counter() - started, resets, kicks
+    return time.perf_counter() - started, resets, kicks, time.thread_time() - cpu
 
 
 def main(out_dir: Path) -> dict[str, object]:
     del out_dir  # figures only; nothing to write beside the JSON the runner saves
     _run(200, 0)  # warm-up: imports, allocator, branch caches
     runs = [_run(TICKS, 1000 * repeat) for repeat in range(REPEATS)]
-    rates = [TICKS / seconds for seconds, _, _ in runs]
+    rates = [TICKS / seconds for seconds, _, _, _ in runs]
     median = statistics.median(rates)
+    cpu_us = statistics.median(1e6 * cpu / TICKS for _, _, _, cpu in runs)
     print(f"{'repeat':>6}  {'ticks/s':>9}  {'resets':>6}  {'kicks':>5}")
-    for repeat, ((_seconds, resets, kicks), rate) in enumerate(zip(runs, rates, strict=True)):
+    for repeat, ((_seconds, resets, kicks, _cpu), rate) in enumerate(zip(runs, rates, strict=True)):
         print(f"{repeat:>6}  {rate:>9.0f}  {resets:>6}  {kicks:>5}")
     verdict = "ok" if median >= TARGET_TICKS_PER_SECOND else "BELOW TARGET"
     print(f"median {median:.0f} ticks/s (target >= {TARGET_TICKS_PER_SECOND:.0f}): {verdict}")
     print(f"per tick {1e6 / median:.0f} us, per substep {1e5 / median:.1f} us (incl. percepts)")
+    print(f"CPU per tick (thread time, median) {cpu_us:.0f} us")
     return {
         "ticks_per_repeat": TICKS,
         "repeats": REPEATS,
         "ticks_per_second": rates,
         "median_ticks_per_second": median,
         "target_ticks_per_second": TARGET_TICKS_PER_SECOND,
-        "resets": [resets for _, resets, _ in runs],
-        "kicks": [kicks for _, _, kicks in runs],
+        "median_cpu_us_per_tick": cpu_us,
+        "resets": [resets for _, resets, _, _ in runs],
+        "kicks": [kicks for _, _, kicks, _ in runs],
     }
