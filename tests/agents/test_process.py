@@ -526,6 +526,40 @@ async def _wait(timeline: Timeline, condition: Callable[[Any], bool], what: str)
 
 
 @pytest.mark.integration
+async def test_a_keeper_makes_its_belief_once_someone_subscribes_to_it(
+    services: Services, router: tuple[Service, str]
+) -> None:
+    """Nobody hears a keeper's belief but a live view: it is made once one subscribes."""
+    _, endpoint = router
+    robot = await asyncio.to_thread(
+        start_robot, services, endpoint, "proc", 1, "defend", "defender"
+    )
+    timeline = Timeline()
+    tap = LiveTap(endpoint, timeline)
+    try:
+        tap.transport.subscribe(K.cmd("defend-1"), timeline.tap("cmd"), MotorCommand)
+        tap.transport.subscribe(K.belief("defend", 1), timeline.tap("belief"), Belief)
+        # The keeper hears of the new subscriber within a tick or so: each tick waits for its
+        # command, and a belief follows one of the first.
+        for tick in range(1, 51):
+            tap.transport.publish(K.percept("defend-1"), percept(tick, robot="defend-1"))
+            await _wait(
+                timeline,
+                lambda m, tick=tick: isinstance(m, MotorCommand) and m.tick == tick,
+                f"the command for tick {tick}",
+            )
+            beliefs = [e.item for e in timeline.entries if e.source == "belief"]
+            if beliefs:
+                break
+        assert beliefs, "no belief in 50 ticks with a subscriber"
+        assert beliefs[0].robot == "defend-1" and beliefs[0].tick <= tick
+    finally:
+        tap.close()
+    robot.signal(signal.SIGTERM)
+    assert await asyncio.to_thread(robot.wait, WAIT) == 0
+
+
+@pytest.mark.integration
 async def test_garbage_on_every_key_it_reads_does_not_stop_the_robot(
     services: Services, router: tuple[Service, str]
 ) -> None:
