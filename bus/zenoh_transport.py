@@ -261,6 +261,42 @@ def _admitted(backlog: Backlog, sample: zenoh.Sample, now: float) -> bool:
     return backlog.admits(stamp.get_time_as_ntp64().as_secs_f64(), now)
 
 
+class _Matching:
+    """Whether a publisher's key has subscribers, as Zenoh's matching listener last said.
+
+    Asking Zenoh for the status is a call into its runtime that, from a handler on the
+    inline runtime's one thread, took 0.2 ms; the listener is told of each change instead
+    (on Zenoh's thread), and reading the answer costs nothing. The status read once at the
+    start counts only if no change was told meanwhile."""
+
+    def __init__(self, publisher: zenoh.Publisher) -> None:
+        self._lock = threading.Lock()
+        self._told = False
+        self.now = True
+        self._listener = publisher.declare_matching_listener(
+            zenoh.handlers.Callback(self._on_change, indirect=False)
+        )
+        status = _matching(publisher.matching_status)
+        with self._lock:
+            if not self._told:
+                self.now = status
+
+    def _on_change(self, status: zenoh.MatchingStatus) -> None:
+        with self._lock:
+            self._told = True
+            self.now = _matching(status)
+
+    def close(self) -> None:
+        undeclare: Callable[[], object] = self._listener.undeclare
+        with contextlib.suppress(zenoh.ZError):
+            undeclare()
+
+
+def _matching(status: object) -> bool:
+    """A MatchingStatus's answer (zenoh-python's stubs call the status a bool; it is not)."""
+    return bool(getattr(status, "matching", status))
+
+
 class _Declared:
     """A declared subscriber or liveliness token; close() undeclares it, once.
 
@@ -316,6 +352,7 @@ class ZenohTransport:
         self._loopback = loopback
         self._backlog = backlog
         self._publishers: dict[str, zenoh.Publisher] = {}
+        self._matching: dict[str, _Matching] = {}
         self._owned: list[_Declared] = []
         self._closed = False
 
@@ -392,6 +429,30 @@ class ZenohTransport:
         if self._closed:
             self.stats.dropped[(key, "closed")] += 1
             return
+        publisher = self._publisher(key)
+        try:
+            publisher.put(payload)
+        except zenoh.ZError as error:
+            self._dispatch.drop(key, key, "publish_failed", zenoh_reason(error))
+            return
+        self.stats.published[key] += 1
+
+    def subscribed(self, key: str) -> bool:
+        """Whether a subscriber to `key` is known to this session now (Zenoh's matching
+        status: what decides whether a put on `key` leaves the process at all; it follows a
+        new or gone subscriber within about a millisecond). False once closed."""
+        if self._closed:
+            return False
+        matching = self._matching.get(key)
+        if matching is None:
+            try:
+                matching = _Matching(self._publisher(key))
+            except (zenoh.ZError, AttributeError):  # a Zenoh without matching status
+                return True  # not known: as if someone were there
+            self._matching[key] = matching
+        return matching.now
+
+    def _publisher(self, key: str) -> zenoh.Publisher:
         publisher = self._publishers.get(key)
         if publisher is None:
             keys.check_key_expr(key, concrete=True)
@@ -399,12 +460,7 @@ class ZenohTransport:
                 self.session, key, self._delivery(key), loopback=self._loopback
             )
             self._publishers[key] = publisher
-        try:
-            publisher.put(payload)
-        except zenoh.ZError as error:
-            self._dispatch.drop(key, key, "publish_failed", zenoh_reason(error))
-            return
-        self.stats.published[key] += 1
+        return publisher
 
     def subscribe(self, key_expr: str, handler: MessageHandler[M], expect: type[M]) -> _Declared:
         self._check_open()
@@ -499,6 +555,9 @@ class ZenohTransport:
         for owned in reversed(self._owned):
             owned.close()
         self._owned.clear()
+        for matching in self._matching.values():
+            matching.close()
+        self._matching.clear()
         for publisher in self._publishers.values():
             undeclare: Callable[[], object] = publisher.undeclare
             with contextlib.suppress(zenoh.ZError):

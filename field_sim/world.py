@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 import pymunk
+from pymunk import _chipmunk_cffi
 
 from bus.messages import (
     MotorCommand,
@@ -54,7 +55,7 @@ from field_sim.motion import (
     goto_rates,
     target_from_belief,
 )
-from field_sim.percepts import SIMULATOR_NAME, NoiseModel, true_percept
+from field_sim.percepts import SIMULATOR_NAME, NoiseModel, made, true_percept
 from field_sim.profile import WorldProfile, default_profile
 from field_sim.robots import SimRobot
 from field_sim.scenarios import check_spec
@@ -63,6 +64,11 @@ from field_sim.snapshot import BodyState, WorldSnapshot, body_state
 __all__ = ["BodyState", "FieldSimulator", "WorldSnapshot"]
 
 SUBSTEPS_PER_TICK = round(geometry.CONTROL_PERIOD / geometry.PHYSICS_SUBSTEP)
+# A pymunk Body's attributes go through a Python `__setattr__` (a typing mixin) and a
+# Python property before Chipmunk: a turning robot's legs are set every substep (some forty
+# times a tick), so the substeps call Chipmunk's functions on the body as pymunk's
+# properties do (`Body._body`, pymunk 6 and 7). The same calls, bit for bit.
+_CP: Any = _chipmunk_cffi.lib
 GOALIE = robot_name("defend", 2)
 
 
@@ -204,7 +210,10 @@ class FieldSimulator:
         if state is None:
             field = self._require_field()
             poses = {robot.name: robot.pose() for robot in self._robot_order}
-            reports = {name: RobotReport(name, *pose) for name, pose in poses.items()}
+            reports = {
+                name: made(RobotReport, {"name": name, "x": x, "y": y, "theta": theta})
+                for name, (x, y, theta) in poses.items()
+            }
             opponents = {
                 team: tuple(reports[r.name] for r in self._robot_order if r.team != team)
                 for team in {robot.team for robot in self._robot_order}
@@ -295,7 +304,8 @@ class FieldSimulator:
             space.step(dt)
             self._substeps += 1
             if holder is None:
-                x, y = ball.position
+                position = _CP.cpBodyGetPosition(ball._body)
+                x, y = position.x, position.y
             else:
                 x, y = holder.hold_point()
             self._watch_lines(x, y)
@@ -437,12 +447,13 @@ class FieldSimulator:
             self._emit("goalie_touch", robot=robot.name, x=bx, y=by, detail="kick")
 
     def _roll(self, ball: pymunk.Body) -> None:
-        vx, vy = ball.velocity
+        velocity = _CP.cpBodyGetVelocity(ball._body)
+        vx, vy = velocity.x, velocity.y
         if vx == 0.0 and vy == 0.0:
             return
         speed = math.hypot(vx, vy)
         scale = self._kick_model.slowed(speed) / speed
-        ball.velocity = (vx * scale, vy * scale)
+        _CP.cpBodySetVelocity(ball._body, (vx * scale, vy * scale))
 
     def _watch_lines(self, x: float, y: float) -> None:
         # A move that ends inside the lines crossed none of them (the common case, cheaply).
@@ -526,9 +537,7 @@ class _TickState:
 
 def _drive(robot: SimRobot, rate: BodyRates) -> None:
     """Set the robot's legs walking at its body-frame `rate` for its current heading."""
-    angle = robot.body.angle
+    angle = _CP.cpBodyGetAngle(robot.body._body)
     cos_a, sin_a = math.cos(angle), math.sin(angle)
-    robot.legs.velocity = (
-        cos_a * rate.vx - sin_a * rate.vy,
-        sin_a * rate.vx + cos_a * rate.vy,
-    )
+    vx, vy = rate.vx, rate.vy
+    _CP.cpBodySetVelocity(robot.legs._body, (cos_a * vx - sin_a * vy, sin_a * vx + cos_a * vy))

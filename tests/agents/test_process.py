@@ -179,6 +179,25 @@ async def test_a_percept_is_answered_command_first_then_coordination_then_belief
     assert isinstance(sent_belief, Belief) and sent_belief.incarnation == "inc-1"
 
 
+async def test_a_belief_nobody_would_hear_is_not_made() -> None:
+    bus = MemoryBus()
+    brain = RecordingBrain()
+    listeners: set[str] = set()
+    robot = RobotProcess(ME, brain, bus.transport("robot"), "inc-1", heard=listeners.__contains__)
+    robot.start()
+    other = bus.transport("test")
+    tap = Tap(other)
+    other.publish(K.percept("attack-1"), percept(5))
+    await tap.until(lambda: any(isinstance(m, MotorCommand) for _, m in tap.got))
+    listeners.add(K.belief("attack", 1))
+    other.publish(K.percept("attack-1"), percept(6))
+    await tap.until(lambda: any(isinstance(m, Belief) for _, m in tap.got))
+    sent = [
+        (type(m).__name__, getattr(m, "tick", None)) for k, m in tap.got if "/percept/" not in k
+    ]
+    assert sent == [("MotorCommand", 5), ("MotorCommand", 6), ("Belief", 6)]
+
+
 async def test_only_the_newest_of_queued_percepts_is_answered_and_never_a_stale_one() -> None:
     rig = Rig()
     for tick in (1, 2, 3):
@@ -504,6 +523,40 @@ class LiveTap:
 async def _wait(timeline: Timeline, condition: Callable[[Any], bool], what: str) -> Any:
     entry = await asyncio.to_thread(timeline.wait, lambda e: condition(e.item), WAIT, what)
     return entry.item
+
+
+@pytest.mark.integration
+async def test_a_keeper_makes_its_belief_once_someone_subscribes_to_it(
+    services: Services, router: tuple[Service, str]
+) -> None:
+    """Nobody hears a keeper's belief but a live view: it is made once one subscribes."""
+    _, endpoint = router
+    robot = await asyncio.to_thread(
+        start_robot, services, endpoint, "proc", 1, "defend", "defender"
+    )
+    timeline = Timeline()
+    tap = LiveTap(endpoint, timeline)
+    try:
+        tap.transport.subscribe(K.cmd("defend-1"), timeline.tap("cmd"), MotorCommand)
+        tap.transport.subscribe(K.belief("defend", 1), timeline.tap("belief"), Belief)
+        # The keeper hears of the new subscriber within a tick or so: each tick waits for its
+        # command, and a belief follows one of the first.
+        for tick in range(1, 51):
+            tap.transport.publish(K.percept("defend-1"), percept(tick, robot="defend-1"))
+            await _wait(
+                timeline,
+                lambda m, tick=tick: isinstance(m, MotorCommand) and m.tick == tick,
+                f"the command for tick {tick}",
+            )
+            beliefs = [e.item for e in timeline.entries if e.source == "belief"]
+            if beliefs:
+                break
+        assert beliefs, "no belief in 50 ticks with a subscriber"
+        assert beliefs[0].robot == "defend-1" and beliefs[0].tick <= tick
+    finally:
+        tap.close()
+    robot.signal(signal.SIGTERM)
+    assert await asyncio.to_thread(robot.wait, WAIT) == 0
 
 
 @pytest.mark.integration
