@@ -115,8 +115,11 @@ def session_config(
     listen: tuple[str, ...] = (),
     connect_timeout: float = 0.0,
     security: ClientSecurity | RouterSecurity = NO_CREDENTIALS,
+    lease_ms: int = LEASE_MS,
 ) -> zenoh.Config:
-    """The configuration every session of the project uses."""
+    """The configuration every session of the project uses (`lease_ms`: how long the other
+    end waits on a silent link before it drops this session; tests that stop a process for
+    longer keep it)."""
     config = zenoh.Config()
     config.insert_json5("mode", json.dumps(mode))
     # No scouting: a session meets others only through the router, whose rules it cannot
@@ -124,7 +127,7 @@ def session_config(
     # where the others listen.
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("scouting/gossip/enabled", "false")
-    config.insert_json5("transport/link/tx/lease", str(LEASE_MS))
+    config.insert_json5("transport/link/tx/lease", str(lease_ms))
     config.insert_json5("connect/endpoints", json.dumps([check_endpoint(e) for e in connect]))
     config.insert_json5("listen/endpoints", json.dumps([check_endpoint(e) for e in listen]))
     config.insert_json5("transport/unicast/open_timeout", str(OPEN_TIMEOUT_MS))
@@ -370,6 +373,7 @@ class ZenohTransport:
         inline: bool = False,
         loopback: bool = True,
         backlog: Backlog | None = None,
+        lease_ms: int = LEASE_MS,
     ) -> ZenohTransport:
         """Connect to the router at `endpoint` (retrying up to `connect_timeout` seconds) as
         `security` says (a secured router refuses a session without valid credentials).
@@ -386,7 +390,11 @@ class ZenohTransport:
             loop = asyncio.get_running_loop()
         check_tls_endpoint(check_endpoint(endpoint), security.tls is not None)
         config = session_config(
-            mode, connect=(endpoint,), connect_timeout=connect_timeout, security=security
+            mode,
+            connect=(endpoint,),
+            connect_timeout=connect_timeout,
+            security=security,
+            lease_ms=lease_ms,
         )
         with _runtime(INLINE_RUNTIME if inline else None):
             session = open_session(config, f"cannot connect to the router at {endpoint}")

@@ -59,6 +59,9 @@ KEY = MatchKeys(MATCH).coord("attack")
 LISTENER = str(REPO / "tests" / "support" / "bus_listener.py")
 STOPPED = 8  # messages sent while the listener is stopped, one every PACE seconds
 PACE = 0.09
+# The listener's lease: the router keeps its link through the stop (the project's 1 s would
+# drop it, and what it sent meanwhile, on a loaded machine).
+LEASE_MS = 5000
 
 
 def _ready(stamp: float, sender: str = "attack-2") -> Ready:
@@ -67,7 +70,7 @@ def _ready(stamp: float, sender: str = "attack-2") -> Ready:
 
 def _listen(services: Services, endpoint: str, since: float, backlog: bool) -> Service:
     argv = [PYTHON, LISTENER, "--router", endpoint, "--match", MATCH, "--name", "slow"]
-    extra = ["--backlog"] if backlog else []
+    extra = ["--lease-ms", str(LEASE_MS), *(["--backlog"] if backlog else [])]
     listener = services.start("slow", [*argv, "--since", repr(since), "--each", *extra, KEY])
     listener.wait_for("^listener slow ready$", 20.0)
     return listener
@@ -100,8 +103,9 @@ async def test_a_listener_back_from_sigstop_drops_what_came_while_it_was_stopped
         await _until_heard(publisher, listener, 1.0)
         listener.signal(signal.SIGSTOP)
         try:
-            # Longer than the time after which a robot is written off (AWAY_AFTER), shorter
-            # than the session's lease: the router keeps the link and what it sends waits.
+            # Longer than the time after which a robot is written off (AWAY_AFTER), within
+            # the listener's lease and shorter than the router waits on a stuck link (about
+            # 1 s): the router keeps the link, and what it sends waits in its buffers.
             for n in range(STOPPED):
                 publisher.publish(KEY, _ready(2.0 + n / 100.0))
                 await asyncio.sleep(PACE)
@@ -120,4 +124,5 @@ async def test_a_listener_back_from_sigstop_drops_what_came_while_it_was_stopped
     else:
         assert during == [2.0 + n / 100.0 for n in range(STOPPED)]
         assert heard["stale"] == 0
-    assert got[0] == 1.0 and got[-1] >= 3.0
+    # Heard before the stop (the first of the attempts at 1.0 that came) and after it.
+    assert 1.0 <= got[0] < 2.0 and got[-1] >= 3.0

@@ -51,6 +51,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--since", type=float, required=True, help="the stamps' time.monotonic()")
     parser.add_argument("--backlog", action="store_true", help="drop a stop's backlog")
     parser.add_argument("--each", action="store_true", help="print each message's time")
+    parser.add_argument("--lease-ms", type=int, default=1000, help="the session's lease")
     parser.add_argument("key_exprs", nargs="+", metavar="KEYEXPR")
     return parser.parse_args(argv)
 
@@ -102,7 +103,7 @@ async def serve(args: argparse.Namespace) -> None:
         loop.add_signal_handler(signum, stop.set)
     keys = MatchKeys(args.match)
     backlog = Backlog() if args.backlog else None
-    transport = ZenohTransport.open(args.router, loop=loop, backlog=backlog)
+    transport = ZenohTransport.open(args.router, loop=loop, backlog=backlog, lease_ms=args.lease_ms)
     done = asyncio.Event()
 
     def on_end() -> None:
