@@ -273,7 +273,7 @@ class _Matching:
     start counts only if no change was told meanwhile."""
 
     def __init__(self, publisher: zenoh.Publisher) -> None:
-        self._lock = threading.Lock()
+        self._lock = threading.Condition()
         self._told = False
         self.now = True
         self._listener = publisher.declare_matching_listener(
@@ -288,6 +288,12 @@ class _Matching:
         with self._lock:
             self._told = True
             self.now = _matching(status)
+            self._lock.notify_all()
+
+    def wait(self, now: bool, timeout: float) -> bool:
+        """Block until the status is `now` (or `timeout` seconds pass); whether it is."""
+        with self._lock:
+            return self._lock.wait_for(lambda: self.now == now, timeout)
 
     def close(self) -> None:
         undeclare: Callable[[], object] = self._listener.undeclare
@@ -459,6 +465,18 @@ class ZenohTransport:
                 return True  # not known: as if someone were there
             self._matching[key] = matching
         return matching.now
+
+    async def until_subscribed(self, key: str, timeout: float) -> bool:
+        """Wait until a subscriber to `key` is known to this session; False after `timeout`
+        seconds without one. Zenoh tells the matching status on its own thread, some time
+        after the subscriber's declaration reached the session: for a caller that must not
+        publish before someone listens."""
+        if self.subscribed(key):
+            return True
+        matching = self._matching.get(key)
+        if matching is None:
+            return False
+        return await asyncio.to_thread(matching.wait, True, timeout)
 
     def _publisher(self, key: str) -> zenoh.Publisher:
         publisher = self._publishers.get(key)

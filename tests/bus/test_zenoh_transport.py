@@ -88,10 +88,12 @@ async def test_a_transport_knows_whether_anyone_subscribes_to_a_key(
     robot, sim = pair
     key = K.belief("defend", 1)
     assert not robot.subscribed(key)
-    # Zenoh tells the publisher's session of the subscriber before the token declared after it.
+    # Zenoh tells the matching status on its own thread, in no set order with the token.
     await subscribed(robot, sim, K.belief_all("defend"), Collector())
+    assert await robot.until_subscribed(key, WAIT)
     assert robot.subscribed(key)
     assert not robot.subscribed(K.belief("attack", 1))
+    assert not await robot.until_subscribed(K.belief("attack", 1), 0.05)
     robot.close()
     assert not robot.subscribed(key)
 
