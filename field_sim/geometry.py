@@ -173,4 +173,4 @@ def wrap_angle(theta: float) -> float:
     return math.pi if wrapped == -math.pi else wrapped
 
 
-BALL_DECELERATION: Final = 800.0  # mm/s², the carpet's rolling friction (field_sim kicks)
+BALL_DECELERATION: Final = 1800.0  # mm/s², the carpet's rolling friction (the `paper` profile's)

@@ -82,8 +82,8 @@ def test_a_missed_ball_rolls_on_in_the_estimate_and_grows_uncertain() -> None:
         last = ball.update(BallPercept(0.0, 0.0, 1000.0, 0.0, False, tick * DT), 3.0 + tick * DT)
         assert last.sigma > settled.sigma and not last.seen
     assert last.age == pytest.approx(0.8)
-    # 0.8 s at 1000 mm/s slowing at 800 mm/s²: 544 mm further on.
-    assert last.position[0] - settled.position[0] == pytest.approx(544.0, abs=1.0)
+    # 1000 mm/s slowing at 1800 mm/s² (the carpet's): it stops after 0.56 s, 278 mm on.
+    assert last.position[0] - settled.position[0] == pytest.approx(277.8, abs=1.0)
 
 
 def test_a_kicked_ball_is_followed_at_once_not_smoothed_away() -> None:

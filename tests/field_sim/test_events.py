@@ -252,7 +252,7 @@ def test_one_shot_actions_come_first_in_robot_order_then_the_substeps() -> None:
         (
             StartPose(ROBOT, -1000.0, 0.0, 0.0),
             StartPose("attack-2", -1000.0, 900.0, 0.0),
-            StartPose("defend-1", -400.0, 0.0, math.pi),
+            StartPose("defend-1", -250.0, 0.0, math.pi),
         ),
     )
     sim = FieldSimulator(kick_model=KickModel(spread=0.0))

@@ -571,7 +571,10 @@ def test_exact_kick_model_can_be_injected() -> None:
     sim.step({ROBOT: command("kick", kick="forward")})
     ball = sim.snapshot().ball
     assert ball.vy == 0.0
-    assert ball.vx == pytest.approx(KickModel().launch_speed(1800.0) - 8.0 * 10)
+    model = KickModel()  # ten substeps of the carpet's slowing after the launch
+    assert ball.vx == pytest.approx(
+        model.launch_speed(1800.0) - model.deceleration * model.substep * 10
+    )
 
 
 def test_a_held_ball_is_taken_only_with_the_steal_probability() -> None:
