@@ -57,7 +57,7 @@ from bus.messages import (
 from cbr.casebase import CaseBase
 from cbr.model import Problem
 from cbr.retrieval import Retriever
-from field_sim.geometry import Goal
+from field_sim.geometry import BALL_DECELERATION, Goal
 
 __all__ = [
     "ARRIVAL_TOLERANCE",
@@ -81,7 +81,10 @@ class CBRAttacker:
         *,
         defending: Goal = "yellow",
         positioning: Positioning = "dependent",
+        carpet: float = BALL_DECELERATION,
     ) -> None:
+        """`carpet`: how the robot believes the carpet slows a free ball (mm/s²: the world
+        profile's, as a team calibrates its robots to the field)."""
         self.name = name
         self.team: Team = "attack"
         self.case_base = case_base
@@ -93,7 +96,7 @@ class CBRAttacker:
         self.held = skills.HoldClock()
         self.protocol = Coordination(name, case_base, defending, positioning, self.held)
         self.default = ReactivePlayer(defending, self.held)
-        self.ball_filter = BallFilter()
+        self.ball_filter = BallFilter(carpet)
         self.pose_filter = PoseFilter()
         self.opponent_filter = OpponentFilter()
         self._opponent_estimates: list[Point] = []
@@ -358,6 +361,7 @@ class CBRAttacker:
                 and pose.sigma + ball.sigma > 0.0
             ),
             opponent_sigma=self.opponent_filter.sigma,
+            carpet=self.ball_filter.carpet,
         )
         return self._view
 

@@ -140,7 +140,9 @@ class BallEstimate:
 
 
 class BallFilter:
-    def __init__(self) -> None:
+    def __init__(self, carpet: float = BALL_DECELERATION) -> None:
+        """`carpet`: how the robot believes the carpet slows a free ball (mm/s²)."""
+        self.carpet = carpet
         self.noise = NoiseLevel(POSITION_NOISE_FLOOR, _MEDIAN_2D)
         self._estimate: BallEstimate | None = None
         self._variance = 0.0
@@ -175,7 +177,7 @@ class BallFilter:
             return self._estimate
         dt = max(0.0, time - self._time)
         self._time = time
-        position = _roll(previous.position, previous.velocity, dt)
+        position = _roll(previous.position, previous.velocity, dt, self.carpet)
         variance = self._variance + BALL_PROCESS_NOISE**2 * dt
         if fresh:
             self._sighted_at = sighted_at
@@ -192,7 +194,7 @@ class BallFilter:
                 variance *= 1.0 - gain
             velocity_now = velocity
         else:
-            velocity_now = _slowed(previous.velocity, dt)
+            velocity_now = _slowed(previous.velocity, dt, self.carpet)
         self._variance = variance
         age = max(0.0, time - self._sighted_at)
         self._estimate = BallEstimate(position, velocity_now, math.sqrt(variance), fresh, age)
@@ -418,21 +420,21 @@ class OpponentFilter:
         return positions
 
 
-def _slowed(velocity: Point, dt: float) -> Point:
+def _slowed(velocity: Point, dt: float, carpet: float) -> Point:
     speed = math.hypot(*velocity)
-    if speed <= BALL_DECELERATION * dt:
+    if speed <= carpet * dt:
         return (0.0, 0.0)
-    factor = (speed - BALL_DECELERATION * dt) / speed
+    factor = (speed - carpet * dt) / speed
     return (velocity[0] * factor, velocity[1] * factor)
 
 
-def _roll(position: Point, velocity: Point, dt: float) -> Point:
-    """Where a ball rolling at `velocity` is `dt` later (it slows at a constant rate)."""
+def _roll(position: Point, velocity: Point, dt: float, carpet: float) -> Point:
+    """Where a ball rolling at `velocity` is `dt` later (it slows at `carpet` mm/s²)."""
     speed = math.hypot(*velocity)
     if speed < 1e-9 or dt <= 0.0:
         return position
-    t = min(dt, speed / BALL_DECELERATION)
-    distance = speed * t - 0.5 * BALL_DECELERATION * t * t
+    t = min(dt, speed / carpet)
+    distance = speed * t - 0.5 * carpet * t * t
     return (
         position[0] + velocity[0] / speed * distance,
         position[1] + velocity[1] / speed * distance,

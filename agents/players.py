@@ -8,16 +8,20 @@ from agents.reactive import Mate, ReactivePlayer
 from agents.skills import View
 from agents.team import TeamView
 from bus.messages import Belief, Message, Percept, Team
-from field_sim.geometry import Goal
+from field_sim.geometry import BALL_DECELERATION, Goal
 from field_sim.profile import WorldProfile, default_profile
 
 
 class ReactiveAttacker:
     """A CMDash'06-style attacker (paper §6): possession announced in its belief."""
 
-    def __init__(self, name: str, defending: Goal = "yellow") -> None:
+    def __init__(
+        self, name: str, defending: Goal = "yellow", carpet: float = BALL_DECELERATION
+    ) -> None:
+        """`carpet`: as the CBR attacker's."""
         self.name = name
         self.team: Team = "attack"
+        self.carpet = carpet
         self.player = ReactivePlayer(defending)
         self.mates = TeamView(name)
         self._percept: Percept | None = None
@@ -29,7 +33,7 @@ class ReactiveAttacker:
             self.player.reset()
             self.mates.reset()
         self._percept = percept
-        view = View.of(percept)
+        view = View.of(percept, self.carpet)
         if not percept.playing:
             return Tick(view.command("stop"))
         mates = [
@@ -68,11 +72,12 @@ class Keeper:
             else defender(defending, rules.defender)
         )
         self.role = role
+        self.carpet = rules.ball_deceleration
         self._percept: Percept | None = None
 
     def on_percept(self, percept: Percept) -> Tick:
         self._percept = percept
-        view = View.of(percept)
+        view = View.of(percept, self.carpet)
         if not percept.playing:
             return Tick(view.command("stop"))
         opponents = [(o.x, o.y) for o in percept.opponents]

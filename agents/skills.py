@@ -81,9 +81,12 @@ class View:
     grab_missed: bool = False
     # σ (mm, per axis) of the brain's estimates of the opponents' positions (0: as seen).
     opponent_sigma: float = 0.0
+    # mm/s²: how the robot believes the carpet slows a free ball (its calibration: the
+    # world profile's `ball.deceleration`).
+    carpet: float = BALL_DECELERATION
 
     @staticmethod
-    def of(percept: Percept) -> View:
+    def of(percept: Percept, carpet: float = BALL_DECELERATION) -> View:
         b = percept.ball
         return View(
             percept.robot,
@@ -94,6 +97,7 @@ class View:
             (b.vx, b.vy),
             b.seen,
             percept.holding_ball,
+            carpet=carpet,
         )
 
     @property
@@ -133,7 +137,7 @@ def ball_rest(view: View) -> Point:
     speed = math.hypot(vx, vy)
     if view.holding or speed < 1.0:
         return view.ball
-    roll = speed * speed / (2.0 * BALL_DECELERATION)
+    roll = speed * speed / (2.0 * view.carpet)
     return (view.ball[0] + vx / speed * roll, view.ball[1] + vy / speed * roll)
 
 

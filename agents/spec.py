@@ -11,7 +11,7 @@ from agents.cbr_attacker import CBRAttacker, Positioning
 from agents.players import Keeper, ReactiveAttacker
 from bus.messages import Team, robot_name
 from cbr.casebase import CaseBase
-from field_sim.profile import WorldProfile
+from field_sim.profile import WorldProfile, default_profile
 
 Role = Literal["attacker", "defender", "goalie"]
 Approach = Literal["cbr", "reactive"]
@@ -67,12 +67,15 @@ def build_brain(
     packaged); a defender or goalie plays `profile`'s rules (default: `paper`)."""
     if spec.role != "attacker":
         return Keeper(spec.name, spec.role, profile=profile)
+    carpet = (profile if profile is not None else default_profile()).ball_deceleration
     if spec.approach == "reactive":
-        return ReactiveAttacker(spec.name)
+        return ReactiveAttacker(spec.name, carpet=carpet)
     from cbr.fast import FastRetriever
 
     base = case_base if case_base is not None else CaseBase.load()
-    return CBRAttacker(spec.name, base, FastRetriever(base), positioning=spec.positioning)
+    return CBRAttacker(
+        spec.name, base, FastRetriever(base), positioning=spec.positioning, carpet=carpet
+    )
 
 
 def load_case_base(paths: tuple[Path, ...]) -> CaseBase:

@@ -127,13 +127,16 @@ def brain_factory(
         base = case_base if case_base is not None else CaseBase.load()
         engine = retriever if retriever is not None else FastRetriever(base)
 
+    # The attackers are calibrated to the profile's carpet, as the keepers play its rules.
+    carpet = (profile if profile is not None else default_profile()).ball_deceleration
+
     def make(name: str) -> Brain:
         team, _ = name.rsplit("-", 1)
         if team == "defend":
             return Keeper(name, _defend_role(name), profile=profile)
         if approach == "cbr":
-            return CBRAttacker(name, base, engine, positioning=positioning)
-        return ReactiveAttacker(name)
+            return CBRAttacker(name, base, engine, positioning=positioning, carpet=carpet)
+        return ReactiveAttacker(name, carpet=carpet)
 
     return make
 

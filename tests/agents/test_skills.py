@@ -12,7 +12,7 @@ from agents.opponents import defender
 from agents.players import Keeper, ReactiveAttacker
 from agents.skills import View
 from bus.messages import MotorCommand
-from field_sim.profile import default_profile
+from field_sim.profile import default_profile, load_profile
 from tests.agents.harness import Team, percept
 
 POSE = (-1000.0, 250.0, 0.3)
@@ -122,3 +122,31 @@ def test_a_ball_rolling_ahead_at_a_walking_pace_is_being_pushed_and_is_grabbed(
     seen = view(pose=(0.0, 0.0, 0.0), ball=(skills.HOLD_DISTANCE + 130.0, 0.0))
     command = skills.get_ball(replace(seen, ball_velocity=velocity), 0.0)
     assert command.action == action
+
+
+@pytest.mark.parametrize(
+    ("carpet", "rest_x"),
+    [(1800.0, 500.0 + 1800.0**2 / 3600.0), (800.0, 500.0 + 1800.0**2 / 1600.0)],
+    ids=["paper-carpet", "slow-carpet"],
+)
+def test_a_rolling_ball_stops_where_the_robots_carpet_says(carpet: float, rest_x: float) -> None:
+    rolling = replace(view(), ball_velocity=(1800.0, 0.0), carpet=carpet)
+    assert skills.ball_rest(rolling) == pytest.approx((rest_x, 0.0))
+
+
+@pytest.mark.parametrize("profile", ["paper", "slow-ball"], ids=["paper", "slow-ball"])
+def test_every_brain_is_calibrated_to_the_profiles_carpet(profile: str) -> None:
+    from agents.cbr_attacker import CBRAttacker
+    from launcher.inprocess import brain_factory
+    from launcher.match import ROBOT_NAMES
+
+    rules = load_profile(profile)
+    for approach in ("cbr", "reactive"):
+        make = brain_factory(approach, profile=rules)
+        for name in ROBOT_NAMES:
+            brain = make(name)
+            if isinstance(brain, CBRAttacker):
+                assert brain.ball_filter.carpet == rules.ball_deceleration
+            else:
+                assert isinstance(brain, ReactiveAttacker | Keeper)
+                assert brain.carpet == rules.ball_deceleration
