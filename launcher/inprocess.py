@@ -261,8 +261,19 @@ class InProcessTrial:
         # a restarted robot's incarnation is newer than every one before it.
         incarnation = make_incarnation(round(self.sim.time * 1e9), serial)
         transport = PausableTransport(self._new_transport(name, self.bus))
+        # As the robot process does on a plain transport (no fault plan's wrapper, which sees
+        # every message): the keepers, which play no protocol, take no team messages, and a
+        # belief nobody subscribes to is not made.
+        plain = self._new_transport is _memory_transport
+        spec = _spec_of(name, brain)
         core = RobotCore(
-            _spec_of(name, brain), brain, transport, incarnation, timeline=self.timeline
+            spec,
+            brain,
+            transport,
+            incarnation,
+            timeline=self.timeline,
+            team_messages=spec.role == "attacker" or not plain,
+            heard=self.bus.heard if plain else None,
         )
         self.brains[name] = brain
         self.transports[name] = transport

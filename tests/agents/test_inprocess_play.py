@@ -382,6 +382,22 @@ def test_every_process_talks_through_the_transport_factory() -> None:
     assert all(t.stats.published for t in trial.transports.values())
 
 
+@pytest.mark.parametrize("wrapped", [False, True], ids=["plain-bus", "fault-wrapper"])
+def test_the_keepers_beliefs_are_made_only_where_someone_could_hear_them(wrapped: bool) -> None:
+    # As the robot process on a plain transport: nobody subscribes to the keepers' beliefs
+    # (they play no protocol); a fault plan's wrapper sees every message, so there they go.
+    factory = (lambda name, bus: bus.transport(name)) if wrapped else None
+    trial = cbr_trial(transport_factory=factory)
+    play(trial, 5)
+    keys = trial.keys
+    for name in ("defend-1", "defend-2"):
+        published = trial.transports[name].stats.published
+        belief_key = keys.belief("defend", int(name[-1]))
+        assert published[belief_key] == (5 if wrapped else 0)
+        assert published[keys.cmd(name)] == 5
+    assert trial.transports["attack-1"].stats.published[keys.belief("attack", 1)] == 5
+
+
 def test_the_pause_lease_is_the_zenoh_sessions() -> None:
     from bus.zenoh_transport import LEASE_MS
 
