@@ -33,10 +33,16 @@ from collections import deque
 from dataclasses import dataclass
 
 from bus.messages import BallPercept, MotorCommand, RobotReport
-from field_sim.geometry import BALL_DECELERATION, CONTROL_PERIOD, MAX_TURN_RATE, wrap_angle
 
-# The walk engine the robot commands (the simulator runs it for the body): its odometry.
-from field_sim.motion import clip_rates, goto_rates
+# With the walk engine the robot commands (the simulator runs it for the body): its odometry.
+from field_sim.geometry import (
+    BALL_DECELERATION,
+    CONTROL_PERIOD,
+    MAX_TURN_RATE,
+    clip_rates,
+    goto_rates,
+    wrap_angle,
+)
 
 Point = tuple[float, float]
 

@@ -1,4 +1,5 @@
-"""The field, the robots, the ball and the kicks, as plain constants and pure functions.
+"""The field, the robots, the ball, the kicks and the walk engine, as plain constants and
+pure functions.
 
 This module imports nothing of the project and nothing but the standard library, so the
 CBR engine and the robot brains can share the field's facts without pulling in pymunk or
@@ -174,3 +175,98 @@ def wrap_angle(theta: float) -> float:
 
 
 BALL_DECELERATION: Final = 1800.0  # mm/s², the carpet's rolling friction (the `paper` profile's)
+
+
+# --- the walk engine ---------------------------------------------------------------------
+# Rates are in the robot's body frame: vx forward, vy to the left, omega counter-clockwise.
+# The translational limit is an ellipse (300 mm/s forward, 200 sideways) so that walking
+# diagonally is not faster than walking straight; holding the ball shrinks it to a 200 mm/s
+# circle. A world profile may set other limits. It is the robot's own engine: the simulator
+# runs it for the body, a robot's pose filter as its odometry.
+
+
+@dataclass(frozen=True)
+class Speeds:
+    """Walking limits of every robot (mm/s, rad/s); `with_ball` while holding the ball."""
+
+    forward: float
+    side: float
+    turn: float
+    with_ball: float
+
+
+# Go-to gains (per second): low enough to be stable at the 10 Hz control rate.
+GOTO_POSITION_GAIN = 2.0
+GOTO_HEADING_GAIN = 3.0
+# Farther than this from its target a robot faces where it walks (it walks fastest forward)
+# and turns to the target heading only on arrival.
+GOTO_FACING_DISTANCE = 400.0
+
+
+@dataclass(frozen=True)
+class BodyRates:
+    """Walking rates in the body frame."""
+
+    vx: float = 0.0
+    vy: float = 0.0
+    omega: float = 0.0
+
+
+STANDING = BodyRates()
+# The AIBO's limits (the `paper` profile's speeds).
+AIBO: Final = Speeds(
+    MAX_FORWARD_SPEED,
+    MAX_SIDE_SPEED,
+    MAX_TURN_RATE,
+    MAX_SPEED_WITH_BALL,
+)
+
+
+def clip_rates(
+    vx: float, vy: float, omega: float, *, holding_ball: bool, speeds: Speeds = AIBO
+) -> BodyRates:
+    """The commanded rates scaled into the robot's limits, direction kept."""
+    if holding_ball:
+        limit_x = min(speeds.forward, speeds.with_ball)
+        limit_y = min(speeds.side, speeds.with_ball)
+    else:
+        limit_x, limit_y = speeds.forward, speeds.side
+    excess = math.hypot(vx / limit_x, vy / limit_y)
+    if excess > 1.0:
+        vx, vy = vx / excess, vy / excess
+    turn = min(max(omega, -speeds.turn), speeds.turn)
+    return BodyRates(vx, vy, turn)
+
+
+def goto_rates(
+    pose: tuple[float, float, float],
+    target: tuple[float, float, float],
+    *,
+    holding_ball: bool,
+    speeds: Speeds = AIBO,
+) -> BodyRates:
+    """A proportional step towards the global `target` pose, within the limits."""
+    x, y, theta = pose
+    tx, ty, ttheta = target
+    ex, ey = tx - x, ty - y
+    forward, left = body_offset(pose, target)
+    far = math.hypot(ex, ey) > GOTO_FACING_DISTANCE
+    heading = math.atan2(ey, ex) if far else ttheta
+    turn = wrap_angle(heading - theta)
+    return clip_rates(
+        GOTO_POSITION_GAIN * forward,
+        GOTO_POSITION_GAIN * left,
+        GOTO_HEADING_GAIN * turn,
+        holding_ball=holding_ball,
+        speeds=speeds,
+    )
+
+
+def body_offset(
+    pose: tuple[float, float, float], point: tuple[float, float, float]
+) -> tuple[float, float]:
+    """`point` seen from `pose`: (forward, left) in its body frame."""
+    x, y, theta = pose
+    ex, ey = point[0] - x, point[1] - y
+    cos_t, sin_t = math.cos(theta), math.sin(theta)
+    return cos_t * ex + sin_t * ey, -sin_t * ex + cos_t * ey

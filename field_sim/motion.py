@@ -1,9 +1,6 @@
-"""The robot's walking engine: speed limits, the go-to controller and command checking.
-
-Rates are in the robot's body frame: vx forward, vy to the left, omega counter-clockwise.
-The translational limit is an ellipse (300 mm/s forward, 200 sideways) so that walking
-diagonally is not faster than walking straight; holding the ball shrinks it to a 200 mm/s
-circle. A world profile may set other limits (`field_sim.profile.Speeds`).
+"""What the simulator adds to the walk engine (`field_sim.geometry`'s `clip_rates` and
+`goto_rates`, which the robots' pose filters run too): command checking, and where a go-to
+chosen from a believed pose leads the true body.
 
 A go-to target is chosen from where the robot believes it is; `target_from_belief` moves it
 to where the same walk leads from where the robot truly is.
@@ -12,90 +9,13 @@ to where the same walk leads from where the robot truly is.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Final, get_args
+from typing import get_args
 
 from bus.messages import MotorAction, MotorCommand
 from field_sim import geometry
-from field_sim.profile import Speeds
+from field_sim.geometry import body_offset
 
 MOTOR_ACTIONS: frozenset[str] = frozenset(get_args(MotorAction))
-
-# Go-to gains (per second): low enough to be stable at the 10 Hz control rate.
-GOTO_POSITION_GAIN = 2.0
-GOTO_HEADING_GAIN = 3.0
-# Farther than this from its target a robot faces where it walks (it walks fastest forward)
-# and turns to the target heading only on arrival.
-GOTO_FACING_DISTANCE = 400.0
-
-
-@dataclass(frozen=True)
-class BodyRates:
-    """Walking rates in the body frame."""
-
-    vx: float = 0.0
-    vy: float = 0.0
-    omega: float = 0.0
-
-
-STANDING = BodyRates()
-# The AIBO's limits (the `paper` profile's speeds).
-AIBO: Final = Speeds(
-    geometry.MAX_FORWARD_SPEED,
-    geometry.MAX_SIDE_SPEED,
-    geometry.MAX_TURN_RATE,
-    geometry.MAX_SPEED_WITH_BALL,
-)
-
-
-def clip_rates(
-    vx: float, vy: float, omega: float, *, holding_ball: bool, speeds: Speeds = AIBO
-) -> BodyRates:
-    """The commanded rates scaled into the robot's limits, direction kept."""
-    if holding_ball:
-        limit_x = min(speeds.forward, speeds.with_ball)
-        limit_y = min(speeds.side, speeds.with_ball)
-    else:
-        limit_x, limit_y = speeds.forward, speeds.side
-    excess = math.hypot(vx / limit_x, vy / limit_y)
-    if excess > 1.0:
-        vx, vy = vx / excess, vy / excess
-    turn = min(max(omega, -speeds.turn), speeds.turn)
-    return BodyRates(vx, vy, turn)
-
-
-def goto_rates(
-    pose: tuple[float, float, float],
-    target: tuple[float, float, float],
-    *,
-    holding_ball: bool,
-    speeds: Speeds = AIBO,
-) -> BodyRates:
-    """A proportional step towards the global `target` pose, within the limits."""
-    x, y, theta = pose
-    tx, ty, ttheta = target
-    ex, ey = tx - x, ty - y
-    forward, left = _body_offset(pose, target)
-    far = math.hypot(ex, ey) > GOTO_FACING_DISTANCE
-    heading = math.atan2(ey, ex) if far else ttheta
-    turn = geometry.wrap_angle(heading - theta)
-    return clip_rates(
-        GOTO_POSITION_GAIN * forward,
-        GOTO_POSITION_GAIN * left,
-        GOTO_HEADING_GAIN * turn,
-        holding_ball=holding_ball,
-        speeds=speeds,
-    )
-
-
-def _body_offset(
-    pose: tuple[float, float, float], point: tuple[float, float, float]
-) -> tuple[float, float]:
-    """`point` seen from `pose`: (forward, left) in its body frame."""
-    x, y, theta = pose
-    ex, ey = point[0] - x, point[1] - y
-    cos_t, sin_t = math.cos(theta), math.sin(theta)
-    return cos_t * ex + sin_t * ey, -sin_t * ex + cos_t * ey
 
 
 def target_from_belief(
@@ -110,7 +30,7 @@ def target_from_belief(
     if believed == pose:
         return target  # exactly, not within rounding: a noiseless world stays bit for bit
     btheta, ttheta = believed[2], target[2]
-    forward, left = _body_offset(believed, target)
+    forward, left = body_offset(believed, target)
     x, y, theta = pose
     cos_t, sin_t = math.cos(theta), math.sin(theta)
     return (

@@ -31,6 +31,7 @@ from typing import Any, Final, Literal, TypeVar, get_args
 
 from field_sim import geometry
 from field_sim.errors import FieldSimError
+from field_sim.geometry import Speeds
 
 DEFAULT: Final = "paper"
 
@@ -113,16 +114,6 @@ class DefenderRules:
     clear_length: ClearLength
     pressed: PressedClearing
     press_distance: float
-
-
-@dataclass(frozen=True)
-class Speeds:
-    """Walking limits of every robot (mm/s, rad/s); `with_ball` while holding the ball."""
-
-    forward: float
-    side: float
-    turn: float
-    with_ball: float
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ import math
 
 from field_sim import geometry
 from field_sim.bodies import RobotBody
-from field_sim.motion import STANDING
+from field_sim.geometry import STANDING
 
 
 class SimRobot:

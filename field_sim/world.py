@@ -46,15 +46,9 @@ from field_sim.bodies import (
 )
 from field_sim.errors import CommandError, FieldSimError
 from field_sim.events import ball_crossing
+from field_sim.geometry import STANDING, BodyRates, clip_rates, goto_rates
 from field_sim.kick_model import KickModel
-from field_sim.motion import (
-    STANDING,
-    BodyRates,
-    clip_rates,
-    command_problem,
-    goto_rates,
-    target_from_belief,
-)
+from field_sim.motion import command_problem, target_from_belief
 from field_sim.percepts import SIMULATOR_NAME, NoiseModel, made, true_percept
 from field_sim.profile import WorldProfile, default_profile
 from field_sim.robots import SimRobot

@@ -22,7 +22,6 @@ PURE_FIELD_SIM: Final = (
     "field_sim.geometry",
     "field_sim.errors",
     "field_sim.profile",
-    "field_sim.motion",
     "field_sim.scenarios",
 )
 # docs/architecture.md §2, "may import": the project's packages (and of field_sim, which
@@ -32,7 +31,6 @@ MAY_IMPORT: Final[dict[str, frozenset[str]]] = {
     "field_sim": frozenset({"bus", "numpy", "pymunk"}),
     "agents": frozenset(
         {"cbr", "bus", "field_sim.geometry", "field_sim.errors", "field_sim.profile"}
-        | {"field_sim.motion"}
     ),
     "referee": frozenset(
         {"bus", "numpy", "msgpack", "field_sim.geometry", "field_sim.errors"}

@@ -9,8 +9,8 @@ import pytest
 
 from agents.estimate import BallFilter, NoiseLevel, OpponentFilter, PoseFilter
 from bus.messages import Abort, BallPercept, MotorCommand, RobotReport
-from field_sim.geometry import CONTROL_PERIOD, wrap_angle
-from field_sim.motion import goto_rates, target_from_belief
+from field_sim.geometry import CONTROL_PERIOD, goto_rates, wrap_angle
+from field_sim.motion import target_from_belief
 from tests.agents.harness import Team
 
 DT = 0.1

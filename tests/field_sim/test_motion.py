@@ -9,13 +9,8 @@ from dataclasses import astuple
 import pytest
 
 from bus.messages import MotorCommand
-from field_sim.motion import (
-    BodyRates,
-    clip_rates,
-    command_problem,
-    goto_rates,
-    target_from_belief,
-)
+from field_sim.geometry import BodyRates, clip_rates, goto_rates
+from field_sim.motion import command_problem, target_from_belief
 
 
 @pytest.mark.parametrize(
