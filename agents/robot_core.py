@@ -191,13 +191,12 @@ class RobotCore:
             return None
         self.answered = now
         self.milestones.mark(percept)
-        clock = self._clock
-        if clock is not None and since is None:
-            since = clock()
         if self._away(since):
             # It waited here while the process was stopped: the world has moved on.
             self._drop(self._percept_key, "interrupted", f"tick {percept.tick} came too long ago")
             return None
+        if since is None and self._clock is not None:
+            since = self._clock()  # answered as it came: the brain's time is what counts
         tick = self._guard("on_percept", self.brain.on_percept, percept)
         if self._away(since):
             # Stopped (SIGSTOP, a stall) while it thought: the answer is to a world long
