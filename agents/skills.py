@@ -35,7 +35,7 @@ Point = tuple[float, float]
 POSITION_TOLERANCE = 80.0
 HEADING_TOLERANCE = 0.12
 # A kick waits until the robot faces its direction this closely (the kick itself strays by
-# about 0.06 rad: a looser aim would double that).
+# about 0.1 rad, `geometry.KICKS`: a looser aim would add to that).
 AIM_TOLERANCE = 0.04
 # A grab is tried once the ball is this near the hold point (the world allows GRAB_REACH).
 GRAB_DISTANCE = GRAB_REACH * 0.85

@@ -93,7 +93,8 @@ class KickSpec:
 
     The simulator draws the ball's rolling distance from a normal law of mean `distance`
     (a pass: the target distance) and relative spread `distance_sd`, and its direction
-    from the robot's heading plus `angle` with spread `angle_sd`. The case base's
+    from the robot's heading plus `angle` with spread `angle_sd` (a pass of another length
+    keeps the lateral spread its end has at `distance`: `direction_sd`). The case base's
     ball-path segments use `segment()` below, so cases and simulator describe the same
     kick; a test checks that most simulated end points fall inside the segment.
     """
@@ -111,12 +112,38 @@ class KickSpec:
         nominal = self.distance if distance is None else distance
         return nominal * (1.0 + 3.0 * self.distance_sd)
 
+    def direction_sd(self, distance: float) -> float:
+        """The spread of the direction of a kick rolling `distance` on average: `angle_sd`
+        at the table's distance; at another (a pass's), the angle whose end strays as far
+        sideways, as the trajectory's radius there is the same for every length."""
+        if distance <= 0.0 or distance == self.distance:
+            return self.angle_sd
+        return math.atan(math.tan(self.angle_sd) * self.distance / distance)
+
+
+def trajectory_spread(distance: float, distance_sd: float, rmin: float, rmax: float) -> float:
+    """The direction spread (rad) of a kick whose end points fill its fuzzy trajectory as
+    the paper's simulator does ("the ball can end in different points within its
+    trajectory", §6.2): at the nominal end the lateral spread is half the trajectory's
+    radius there, so 95 % of kicks end inside the trapezoid that "covers the area of the
+    field where the ball could most likely go through" (§4.3.1)."""
+    length = distance * (1.0 + 3.0 * distance_sd)
+    radius = rmin + (rmax - rmin) * distance / length
+    return math.atan(radius / 2.0 / distance)
+
+
+def _kick(
+    name: str, angle: float, distance: float, sd: float, rmin: float, rmax: float
+) -> KickSpec:
+    spread = trajectory_spread(distance, sd, rmin, rmax)
+    return KickSpec(name, angle, distance, sd, spread, rmin, rmax)
+
 
 KICKS: Final[dict[str, KickSpec]] = {
-    "forward": KickSpec("forward", 0.0, 1800.0, 0.07, 0.06, 100.0, 400.0),
-    "left": KickSpec("left", math.pi / 2, 1200.0, 0.10, 0.10, 100.0, 400.0),
-    "right": KickSpec("right", -math.pi / 2, 1200.0, 0.10, 0.10, 100.0, 400.0),
-    "pass": KickSpec("pass", 0.0, 1500.0, 0.08, 0.05, 100.0, 300.0),
+    "forward": _kick("forward", 0.0, 1800.0, 0.07, 100.0, 400.0),
+    "left": _kick("left", math.pi / 2, 1200.0, 0.10, 100.0, 400.0),
+    "right": _kick("right", -math.pi / 2, 1200.0, 0.10, 100.0, 400.0),
+    "pass": _kick("pass", 0.0, 1500.0, 0.08, 100.0, 300.0),
 }
 KICK_TYPES: Final = tuple(KICKS)
 # Passes shorter or longer than this are not modelled by the kick.

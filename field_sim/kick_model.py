@@ -67,7 +67,7 @@ class KickModel:
         mean = self.nominal_distance(kind, kick_distance)
         direction_noise, distance_noise = rng.standard_normal(2)
         direction = geometry.wrap_angle(
-            heading + spec.angle + self.spread * spec.angle_sd * float(direction_noise)
+            heading + spec.angle + self.spread * spec.direction_sd(mean) * float(direction_noise)
         )
         distance = max(0.0, mean * (1.0 + self.spread * spec.distance_sd * float(distance_noise)))
         return KickLaunch(kind, direction, distance, self.launch_speed(distance))

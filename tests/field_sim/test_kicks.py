@@ -219,3 +219,22 @@ def test_most_kicks_end_inside_the_case_trajectory(kind: str, distance: float | 
         segment = geometry.kick_segment(kind, start, direction, distance)
         inside += segment.membership(*rest) > geometry.THRESHOLD
     assert inside / kicks >= 0.90
+
+
+@pytest.mark.parametrize("kind", ["forward", "left", "right", "pass"], ids=str)
+def test_a_kicks_nominal_end_strays_sideways_half_its_trajectorys_radius(kind: str) -> None:
+    spec = geometry.KICKS[kind]
+    segment = geometry.kick_segment(kind, (0.0, 0.0), 0.0)
+    radius_at_end = spec.rmin + (spec.rmax - spec.rmin) * spec.distance / segment.end[0]
+    assert math.tan(spec.angle_sd) * spec.distance == pytest.approx(radius_at_end / 2.0)
+
+
+@pytest.mark.parametrize("distance", [400.0, 1500.0, 3000.0], ids=["400", "1500", "3000"])
+def test_a_pass_of_any_length_strays_sideways_as_far_at_its_end(distance: float) -> None:
+    spec = geometry.KICKS["pass"]
+    spread = spec.direction_sd(distance)
+    assert distance * math.tan(spread) == pytest.approx(spec.distance * math.tan(spec.angle_sd))
+    rng = np.random.default_rng(29)
+    draws = [KickModel().launch("pass", 0.0, distance, rng) for _ in range(4000)]
+    directions = np.array([d.direction for d in draws])
+    assert directions.std() == pytest.approx(spread, rel=5 / math.sqrt(2 * len(draws)))
