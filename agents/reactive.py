@@ -32,9 +32,11 @@ from field_sim.geometry import (
 # Opponents farther from the ball than this are not considered at all.
 OPPONENT_RADIUS = 400.0
 # From this close to the goal (the ball's distance to the goal centre) the robot shoots,
-# aiming where the goalie leaves the goal open: a forward kick from there reaches the goal
-# line. Farther out it kicks the ball forward, towards the goal (Fig. 13a).
-SHOOTING_RANGE = KICKS["forward"].distance
+# aiming where the goalie leaves the goal open: a forward kick from there still crosses the
+# goal line at half its launch speed or more (the carpet slows it evenly, so within three
+# quarters of its roll); from farther out it would die near the line, in the goalie's area.
+# Farther out the robot kicks the ball forward, towards the goal (Fig. 13a).
+SHOOTING_RANGE = 0.75 * KICKS["forward"].distance
 DODGE_ANGLE = math.radians(45.0)
 DODGE_STEP = 350.0
 DODGE_TIME = 2.0

@@ -101,8 +101,8 @@ def test_a_shot_aims_where_the_goalie_leaves_the_goal_open(
 
 @pytest.mark.parametrize(
     ("ball_x", "shoots"),
-    [(1000.0, True), (900.0, True), (850.0, False), (-500.0, False)],
-    ids=["1700-from-goal", "1800-from-goal", "1850-from-goal", "own-half"],
+    [(1400.0, True), (1350.0, True), (1300.0, False), (-500.0, False)],
+    ids=["1300-from-goal", "1350-from-goal", "1400-from-goal", "own-half"],
 )
 def test_the_reactive_attacker_shoots_only_in_range(ball_x: float, shoots: bool) -> None:
     # Goalie in the middle of its line: a shot aims beside it; a kick out of range goes
