@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import ctypes
 import json
 import logging
 import os
@@ -217,6 +218,28 @@ _PRIORITY: Final[dict[str, zenoh.Priority]] = {
 
 SampleItem = tuple[Callable[[str, Any], None], str, Any]
 
+# A Zenoh thread is not a Python thread: each call into Python from it (every sample, every
+# liveliness change) takes the GIL with PyGILState_Ensure, which on a thread without a
+# Python thread state makes one, and the matching release destroys it again: a thread state
+# allocated and initialised, a 16 KiB frame stack mapped and unmapped (mmap, munmap and so a
+# TLB shootdown on every core), a gettid, per sample (strace: one of each per delivery, in
+# every process). `_keep_thread_state` takes one more, never released, count on the first
+# call: the state then lives as long as the thread, and each later call only takes the GIL
+# (pybind11's `gil_scoped_acquire::inc_ref` does the same). At interpreter exit such a state
+# is freed with every other thread's, and a thread that still calls in then exits, as a
+# daemon thread does (CPython's take_gil). In lockstep (`benchmarks lockstep`'s real robots,
+# runs alternating with the code before, other work on the machine) the CPU of a tick over
+# all processes went from 3.68 to 3.10 ms (medians of four runs each), every process less.
+_thread_states = threading.local()  # per Python thread state: `kept` once it is kept
+_gil_state_ensure = ctypes.pythonapi.PyGILState_Ensure
+
+
+def _keep_thread_state() -> None:
+    """On a Zenoh thread, from a callback: keep this thread's Python thread state alive."""
+    if not getattr(_thread_states, "kept", False):
+        _gil_state_ensure()  # the GIL is held already: this only counts one more user
+        _thread_states.kept = True
+
 
 class SampleInbox:
     """Samples handed from Zenoh's threads to the loop: bounded, never blocks the producer."""
@@ -285,6 +308,7 @@ class _Matching:
                 self.now = status
 
     def _on_change(self, status: zenoh.MatchingStatus) -> None:
+        _keep_thread_state()
         with self._lock:
             self._told = True
             self.now = _matching(status)
@@ -517,6 +541,7 @@ class ZenohTransport:
         inbox, backlog, dispatch = self._inbox, self._backlog, self._dispatch
 
         def on_sample(sample: zenoh.Sample) -> None:
+            _keep_thread_state()
             inbox.put((deliver, str(sample.key_expr), sample.payload.to_bytes()))
 
         if backlog is None:
@@ -534,6 +559,7 @@ class ZenohTransport:
                 deliver(key, payload)
 
         def on_sample_present(sample: zenoh.Sample) -> None:
+            _keep_thread_state()
             key, now = str(sample.key_expr), time.time()
             if _admitted(backlog, sample, now):
                 inbox.put((deliver_present, key, (sample.payload.to_bytes(), now)))
@@ -564,6 +590,7 @@ class ZenohTransport:
         inbox = self._inbox
 
         def on_sample(sample: zenoh.Sample) -> None:
+            _keep_thread_state()
             alive = sample.kind == zenoh.SampleKind.PUT
             inbox.put((deliver, str(sample.key_expr), alive))
 

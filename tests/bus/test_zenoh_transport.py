@@ -12,6 +12,7 @@ import pytest
 from bus.errors import TransportError
 from bus.keys import MatchKeys
 from bus.messages import Message, MotorCommand, SimStatus
+from bus.staleness import Backlog
 from bus.transport import Dispatcher, TransportStats
 from bus.zenoh_transport import SampleInbox, ZenohTransport, check_endpoint, zenoh_reason
 from tests.support.processes import Service, free_endpoint
@@ -153,6 +154,42 @@ async def test_an_inline_subscriber_hears_the_tokens_already_there(
             sim.close()
     finally:
         robot.close()
+
+
+@pytest.mark.parametrize("backlog", [None, Backlog()], ids=["plain", "backlog"])
+async def test_a_zenoh_thread_keeps_its_python_thread_state(
+    router: tuple[Service, str], backlog: Backlog | None
+) -> None:
+    # Inline, the handler runs on the Zenoh thread that brought the sample. Its Python thread
+    # state outlives a delivery, so what the thread keeps in a threading.local (stored in that
+    # state) is still there at the next one: it is not made and destroyed per sample.
+    _, endpoint = router
+    robot = ZenohTransport.open(endpoint)
+    sim = ZenohTransport.open(endpoint, inline=True, backlog=backlog)
+    local = threading.local()
+    seen: list[tuple[int, int]] = []  # (thread, deliveries that thread had seen before)
+    count = 20
+    all_in = threading.Event()
+
+    def on_command(_key: str, _command: MotorCommand) -> None:
+        before = getattr(local, "deliveries", 0)
+        local.deliveries = before + 1
+        seen.append((threading.get_ident(), before))
+        if len(seen) == count:
+            all_in.set()
+
+    try:
+        await subscribed(robot, sim, K.cmd_all, on_command, MotorCommand)
+        for tick in range(count):
+            robot.publish(K.cmd("attack-1"), cmd(tick))
+        assert await asyncio.to_thread(all_in.wait, WAIT)
+        for thread in {thread for thread, _ in seen}:
+            assert [before for t, before in seen if t == thread] == list(
+                range(sum(t == thread for t, _ in seen))
+            )
+    finally:
+        robot.close()
+        sim.close()
 
 
 async def test_a_closed_transport_counts_what_it_is_asked_to_publish(
