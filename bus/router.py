@@ -15,7 +15,8 @@ for local experiments, said on stderr. Scouting is off: clients meet only throug
 It listens on one endpoint, prints one readiness line (`router listening on <endpoint>`)
 once it accepts connections, and runs until SIGTERM or SIGINT, when it closes its session
 and exits 0. A bad or busy endpoint, or a file it cannot use, is one line on stderr and exit
-status 2.
+status 2. Zenoh runs in it on one pool of two threads (`bus.zenoh_transport.ROUTER_RUNTIME`),
+unless `ZENOH_RUNTIME` in its environment says otherwise.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from bus.credentials import NO_CREDENTIALS, ClientSecurity, RouterSecurity, read
 from bus.errors import BusError, TransportError
 from bus.zenoh_transport import (
     DEFAULT_ENDPOINT,
+    ROUTER_RUNTIME,
     check_endpoint,
     check_tls_endpoint,
     open_session,
@@ -92,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
         session = open_session(
             session_config("router", listen=(endpoint,), security=enforced),
             f"router: cannot listen on {endpoint}",
+            ROUTER_RUNTIME,
         )
     except (TransportError, BusError) as error:
         message = str(error)

@@ -71,13 +71,23 @@ DEFAULT_MAX_PENDING = 4096
 # the other core (a futex, and on this 2-core VM an interrupt between the cores): in
 # lockstep a quarter of the CPU of a tick (benchmarks/bench_lockstep.py: 3.5 ms a tick over
 # all processes, 2.6 with this). A process whose handlers run on its loop (the referee, the
-# watchers) and the router keep the default: their callbacks wait for the GIL behind the
-# loop, and the router is the one a stopped peer's full link makes wait (bus.qos), which
-# must not hold up its reading of the other links. Zenoh reads `ZENOH_RUNTIME` once, when
-# the process opens its first session (so the first one decides); one set in the
-# environment wins.
+# watchers) keeps the default: its callbacks wait for the GIL behind the loop. The router
+# has its own (`ROUTER_RUNTIME`). Zenoh reads `ZENOH_RUNTIME` once, when the process opens
+# its first session (so the first one decides); one set in the environment wins.
 INLINE_RUNTIME: Final = (
     "(rx: (handover: app), tx: (handover: app), acc: (handover: app), app: (worker_threads: 1))"
+)
+# The threads of Zenoh in `cbrsoccer router`: one pool that accepts, reads, routes and writes,
+# of two workers. Zenoh's default gives each of these its own pool (two readers, a writer, an
+# acceptor), so a message through the router went from thread to thread (a futex wake-up
+# each): in lockstep the router's CPU a tick went from 0.65-0.75 to 0.49-0.70 ms over five
+# alternating runs (benchmarks/bench_lockstep.py). Two workers, not one: the router holds a
+# `block` message on the thread that reads its publisher while the subscriber's link is full
+# (bus.qos), and the other worker keeps every other link going meanwhile. With one worker a
+# stopped peer held a healthy one up for 79-97 ms (benchmarks/bench_slow_peer.py, target 50);
+# with two, 15-26 ms, as with the default.
+ROUTER_RUNTIME: Final = (
+    "(rx: (handover: app), tx: (handover: app), acc: (handover: app), app: (worker_threads: 2))"
 )
 
 log = logging.getLogger("bus")
@@ -190,9 +200,12 @@ def _runtime(layout: str | None) -> Iterator[None]:
         os.environ.pop("ZENOH_RUNTIME", None)
 
 
-def open_session(config: zenoh.Config, what: str) -> zenoh.Session:
+def open_session(config: zenoh.Config, what: str, runtime: str | None = None) -> zenoh.Session:
+    """A session of `config` (with `runtime`, Zenoh's threads as `ZENOH_RUNTIME` says, if this
+    is the process's first session); TransportError saying `what` failed."""
     try:
-        return zenoh.open(config)
+        with _runtime(runtime):
+            return zenoh.open(config)
     except zenoh.ZError as error:
         raise TransportError(f"{what}: {zenoh_reason(error)}") from None
 
@@ -426,8 +439,11 @@ class ZenohTransport:
             security=security,
             lease_ms=lease_ms,
         )
-        with _runtime(INLINE_RUNTIME if inline else None):
-            session = open_session(config, f"cannot connect to the router at {endpoint}")
+        session = open_session(
+            config,
+            f"cannot connect to the router at {endpoint}",
+            INLINE_RUNTIME if inline else None,
+        )
         return cls(
             session,
             loop,

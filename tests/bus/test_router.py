@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import asyncio
+import re
 import signal
 import socket
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -44,6 +47,36 @@ async def test_it_serves_until_signalled_then_exits_cleanly(
     assert router.stderr() == (
         f"router: --insecure: any client that reaches {endpoint} may connect and say anything\n"
     )
+
+
+async def test_zenoh_runs_on_one_pool_of_two_threads(
+    services: Services, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # bus.zenoh_transport.ROUTER_RUNTIME: no threads of their own for reading (rx-*), writing
+    # (tx-*) or accepting (acc-*), as Zenoh's default has; the workers (app-*) do it all.
+    monkeypatch.delenv("ZENOH_RUNTIME", raising=False)
+    endpoint = free_endpoint()
+    router = services.start(
+        "router", [PYTHON, "-m", "launcher", "router", "--listen", endpoint, "--insecure"]
+    )
+    router.wait_for("^router listening on ")
+    client = ZenohTransport.open(endpoint)
+    heard: asyncio.Queue[bool] = asyncio.Queue()
+    loop = asyncio.get_running_loop()
+    keys = MatchKeys("r")
+    client.subscribe_liveliness(
+        keys.alive_all(), lambda _key, alive: loop.call_soon_threadsafe(heard.put_nowait, alive)
+    )
+    client.declare_liveliness(keys.alive("attack", 1, "x"))
+    # The token went to the router and back: it accepted, read and wrote.
+    assert await asyncio.wait_for(heard.get(), 10.0)
+    tasks = Path(f"/proc/{router.pid}/task")
+    names = [(task / "comm").read_text().strip() for task in tasks.iterdir()]
+    client.close()
+    pools = {name.rsplit("-", 1)[0] for name in names if re.fullmatch(r"(rx|tx|acc|app)-\d+", name)}
+    assert pools == {"app"}, names
+    # (Tokio names the threads it starts for blocking calls after their pool too.)
+    assert {"app-0", "app-1"} <= set(names)
 
 
 @pytest.mark.parametrize(
