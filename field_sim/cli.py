@@ -151,6 +151,9 @@ async def _serve(
             hold=transport.hold,
             # Inline, the handler of a tick's last command steps it; else the loop does.
             call_soon=transport.call_soon if transport.inline else None,
+            # Zenoh's own answer, from the subscriptions it knows of (it would not send a
+            # frame nobody subscribes to either); a fault plan's wrapper sees every frame.
+            heard=transport.subscribed if hooks.wrap is None else None,
         )
         ready = f"sim ready: match {keys.match}, clock {args.clock}, router {args.router}"
         with transport.hold():  # nothing is handled before the line is out

@@ -4,7 +4,8 @@ Inputs: the referee's TrialControl on `referee/control` (reset: rebuild the worl
 scenario and seed, and pause; start: play; stop: pause), every robot's MotorCommand on
 `sim/cmd/<robot>`, and the robots' liveliness tokens under `team/*/alive/**`. Outputs, each
 tick: every robot's Percept on `sim/percept/<robot>`, the true world's WorldFrame on
-`sim/trace`, a SimStatus on `sim/status`, and the tick's SimEvents on `sim/event`.
+`sim/trace` (when anyone subscribes to it), a SimStatus on `sim/status`, and the tick's
+SimEvents on `sim/event`.
 
 Playing, a tick is: publish tick k's percepts and status, wait (lockstep: for every
 present robot's command for tick k, at most `step_timeout` of wall time; realtime: for
@@ -103,12 +104,14 @@ class SimulatorProcess:
         timeline: Timeline = _NO_TIMELINE,
         hold: Callable[[], AbstractContextManager[None]] = nullcontext,
         call_soon: Callable[[Callable[[], None]], object] | None = None,
+        heard: Callable[[str], bool] | None = None,
     ) -> None:
         """`hold()` is a block during which no handler runs. With `call_soon(callback)`
         (run `callback` once the deliveries under way are done) the handler of a tick's
         last command steps it, and the loop only minds the timeouts: a transport that runs
         handlers on its own threads gives its `hold` and `call_soon`. Without, the loop
-        steps each tick."""
+        steps each tick. `heard(key)` says whether anyone subscribes to `key` now (default:
+        someone always does): a frame of the trace nobody would receive is not made."""
         self.transport = transport
         self.keys = keys
         self.core = core
@@ -120,6 +123,7 @@ class SimulatorProcess:
         self._loop_thread = threading.get_ident()
         self._hold = hold
         self._call_soon = call_soon
+        self._heard = heard
         # The lockstep tick whose percepts are out and whose commands are awaited, if any.
         self._tick: _OpenTick | None = None
         self._closing = False  # a handler asked to step the complete tick after its batch
@@ -290,11 +294,14 @@ class SimulatorProcess:
                 if not self.playing and percept.playing:
                     percept = dataclasses.replace(percept, playing=False)
                 view.append((self._percept_key(robot), percept))
-            # The truth for the referee's trace and the live view: one array per tick.
-            frame = core.frame()
-            if not self.playing and frame.playing:
-                frame = dataclasses.replace(frame, playing=False)
-            view.append((self.keys.sim_trace, frame))
+            # The truth for the referee's trace and the live view: one array per tick. With
+            # neither there (a benchmark playing the referee, the simulator alone) Zenoh would
+            # not send it: it is not made and encoded.
+            if self._heard is None or self._heard(self.keys.sim_trace):
+                frame = core.frame()
+                if not self.playing and frame.playing:
+                    frame = dataclasses.replace(frame, playing=False)
+                view.append((self.keys.sim_trace, frame))
         status = SimStatus(
             sender=SIMULATOR_NAME,
             time=core.time,

@@ -25,6 +25,7 @@ from bus.messages import (
     SimEvent,
     SimStatus,
     TrialControl,
+    WorldFrame,
 )
 from bus.timeline import ListTimeline, TimelineEntry, parse_line
 from bus.zenoh_transport import ZenohTransport
@@ -507,3 +508,36 @@ def test_a_simulator_playing_a_scenario_alone_prints_its_events(services: Servic
     # The scripted robot walks forward into the ball in front of it: a touch, by it.
     touch = sim.wait_for(r"^event touch ", timeout=30.0).string
     assert re.fullmatch(r"event touch attack-1 trial=0 tick=\d+ time=\d+\.\d", touch)
+
+
+async def test_no_frame_is_made_while_nobody_subscribes_to_the_trace() -> None:
+    # `heard` is the transport's answer (ZenohTransport.subscribed): with no referee's trace
+    # and no live view, the frame Zenoh would not send is not made; once one listens, it is.
+    bus = MemoryBus()
+    listening = {K.sim_trace: False}
+    process = SimulatorProcess(
+        bus.transport("sim"),
+        K,
+        FieldSimulator(),
+        SimSettings(autostart=SCENARIO, step_timeout=5.0, period=0.01),
+        heard=lambda key: listening.get(key, True),
+    )
+    watch = Watch(bus.transport("watch"))
+    frames: list[WorldFrame] = []
+    bus.transport("trace").subscribe(K.sim_trace, lambda _k, m: frames.append(m), WorldFrame)
+    stop = asyncio.Event()
+    task = asyncio.ensure_future(process.run(stop))
+    try:
+        first = await watch.status(lambda s: s.playing)
+        await watch.status(lambda s: s.tick >= first.tick + 3)
+        assert frames == []
+        assert process.transport.stats.published[K.percept("attack-1")] > 0
+        listening[K.sim_trace] = True
+        # From the next view on, one frame a tick.
+        await watch.status(lambda s: len(frames) >= 3)
+        ticks = [frame.tick for frame in frames]
+        assert ticks == list(range(ticks[0], ticks[0] + len(ticks)))
+        assert ticks[0] > first.tick + 3
+    finally:
+        stop.set()
+        await asyncio.wait_for(task, WAIT)
