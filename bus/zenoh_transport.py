@@ -85,7 +85,7 @@ INLINE_RUNTIME: Final = (
 # `block` message on the thread that reads its publisher while the subscriber's link is full
 # (bus.qos), and the other worker keeps every other link going meanwhile. With one worker a
 # stopped peer held a healthy one up for 79-97 ms (benchmarks/bench_slow_peer.py, target 50);
-# with two, 15-26 ms, as with the default.
+# with two, 15-31 ms over two runs, as with the default (24-28).
 ROUTER_RUNTIME: Final = (
     "(rx: (handover: app), tx: (handover: app), acc: (handover: app), app: (worker_threads: 2))"
 )
