@@ -240,9 +240,10 @@ SampleItem = tuple[Callable[[str, Any], None], str, Any]
 # call: the state then lives as long as the thread, and each later call only takes the GIL
 # (pybind11's `gil_scoped_acquire::inc_ref` does the same). At interpreter exit such a state
 # is freed with every other thread's, and a thread that still calls in then exits, as a
-# daemon thread does (CPython's take_gil). In lockstep (`benchmarks lockstep`'s real robots,
-# runs alternating with the code before, other work on the machine) the CPU of a tick over
-# all processes went from 3.68 to 3.10 ms (medians of four runs each), every process less.
+# daemon thread does (CPython's take_gil). In lockstep (the real robots of
+# benchmarks/bench_lockstep.py, runs of 2 x 1500 ticks alternating with the code before, other
+# work on the machine) the CPU of a tick over all processes went from 3.68 to 3.10 ms (medians
+# of four runs each), every process's share less.
 _thread_states = threading.local()  # per Python thread state: `kept` once it is kept
 _gil_state_ensure = ctypes.pythonapi.PyGILState_Ensure
 
