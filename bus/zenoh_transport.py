@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import ctypes
 import json
 import logging
 import os
@@ -70,13 +71,23 @@ DEFAULT_MAX_PENDING = 4096
 # the other core (a futex, and on this 2-core VM an interrupt between the cores): in
 # lockstep a quarter of the CPU of a tick (benchmarks/bench_lockstep.py: 3.5 ms a tick over
 # all processes, 2.6 with this). A process whose handlers run on its loop (the referee, the
-# watchers) and the router keep the default: their callbacks wait for the GIL behind the
-# loop, and the router is the one a stopped peer's full link makes wait (bus.qos), which
-# must not hold up its reading of the other links. Zenoh reads `ZENOH_RUNTIME` once, when
-# the process opens its first session (so the first one decides); one set in the
-# environment wins.
+# watchers) keeps the default: its callbacks wait for the GIL behind the loop. The router
+# has its own (`ROUTER_RUNTIME`). Zenoh reads `ZENOH_RUNTIME` once, when the process opens
+# its first session (so the first one decides); one set in the environment wins.
 INLINE_RUNTIME: Final = (
     "(rx: (handover: app), tx: (handover: app), acc: (handover: app), app: (worker_threads: 1))"
+)
+# The threads of Zenoh in `cbrsoccer router`: one pool that accepts, reads, routes and writes,
+# of two workers. Zenoh's default gives each of these its own pool (two readers, a writer, an
+# acceptor), so a message through the router went from thread to thread (a futex wake-up
+# each): in lockstep the router's CPU a tick went from 0.65-0.75 to 0.49-0.70 ms over five
+# alternating runs (benchmarks/bench_lockstep.py). Two workers, not one: the router holds a
+# `block` message on the thread that reads its publisher while the subscriber's link is full
+# (bus.qos), and the other worker keeps every other link going meanwhile. With one worker a
+# stopped peer held a healthy one up for 79-97 ms (benchmarks/bench_slow_peer.py, target 50);
+# with two, 15-31 ms over two runs, as with the default (24-28).
+ROUTER_RUNTIME: Final = (
+    "(rx: (handover: app), tx: (handover: app), acc: (handover: app), app: (worker_threads: 2))"
 )
 
 log = logging.getLogger("bus")
@@ -189,9 +200,12 @@ def _runtime(layout: str | None) -> Iterator[None]:
         os.environ.pop("ZENOH_RUNTIME", None)
 
 
-def open_session(config: zenoh.Config, what: str) -> zenoh.Session:
+def open_session(config: zenoh.Config, what: str, runtime: str | None = None) -> zenoh.Session:
+    """A session of `config` (with `runtime`, Zenoh's threads as `ZENOH_RUNTIME` says, if this
+    is the process's first session); TransportError saying `what` failed."""
     try:
-        return zenoh.open(config)
+        with _runtime(runtime):
+            return zenoh.open(config)
     except zenoh.ZError as error:
         raise TransportError(f"{what}: {zenoh_reason(error)}") from None
 
@@ -216,6 +230,29 @@ _PRIORITY: Final[dict[str, zenoh.Priority]] = {
 }
 
 SampleItem = tuple[Callable[[str, Any], None], str, Any]
+
+# A Zenoh thread is not a Python thread: each call into Python from it (every sample, every
+# liveliness change) takes the GIL with PyGILState_Ensure, which on a thread without a
+# Python thread state makes one, and the matching release destroys it again: a thread state
+# allocated and initialised, a 16 KiB frame stack mapped and unmapped (mmap, munmap and so a
+# TLB shootdown on every core), a gettid, per sample (strace: one of each per delivery, in
+# every process). `_keep_thread_state` takes one more, never released, count on the first
+# call: the state then lives as long as the thread, and each later call only takes the GIL
+# (pybind11's `gil_scoped_acquire::inc_ref` does the same). At interpreter exit such a state
+# is freed with every other thread's, and a thread that still calls in then exits, as a
+# daemon thread does (CPython's take_gil). In lockstep (the real robots of
+# benchmarks/bench_lockstep.py, runs of 2 x 1500 ticks alternating with the code before, other
+# work on the machine) the CPU of a tick over all processes went from 3.68 to 3.10 ms (medians
+# of four runs each), every process's share less.
+_thread_states = threading.local()  # per Python thread state: `kept` once it is kept
+_gil_state_ensure = ctypes.pythonapi.PyGILState_Ensure
+
+
+def _keep_thread_state() -> None:
+    """On a Zenoh thread, from a callback: keep this thread's Python thread state alive."""
+    if not getattr(_thread_states, "kept", False):
+        _gil_state_ensure()  # the GIL is held already: this only counts one more user
+        _thread_states.kept = True
 
 
 class SampleInbox:
@@ -285,6 +322,7 @@ class _Matching:
                 self.now = status
 
     def _on_change(self, status: zenoh.MatchingStatus) -> None:
+        _keep_thread_state()
         with self._lock:
             self._told = True
             self.now = _matching(status)
@@ -402,8 +440,11 @@ class ZenohTransport:
             security=security,
             lease_ms=lease_ms,
         )
-        with _runtime(INLINE_RUNTIME if inline else None):
-            session = open_session(config, f"cannot connect to the router at {endpoint}")
+        session = open_session(
+            config,
+            f"cannot connect to the router at {endpoint}",
+            INLINE_RUNTIME if inline else None,
+        )
         return cls(
             session,
             loop,
@@ -517,6 +558,7 @@ class ZenohTransport:
         inbox, backlog, dispatch = self._inbox, self._backlog, self._dispatch
 
         def on_sample(sample: zenoh.Sample) -> None:
+            _keep_thread_state()
             inbox.put((deliver, str(sample.key_expr), sample.payload.to_bytes()))
 
         if backlog is None:
@@ -534,6 +576,7 @@ class ZenohTransport:
                 deliver(key, payload)
 
         def on_sample_present(sample: zenoh.Sample) -> None:
+            _keep_thread_state()
             key, now = str(sample.key_expr), time.time()
             if _admitted(backlog, sample, now):
                 inbox.put((deliver_present, key, (sample.payload.to_bytes(), now)))
@@ -564,6 +607,7 @@ class ZenohTransport:
         inbox = self._inbox
 
         def on_sample(sample: zenoh.Sample) -> None:
+            _keep_thread_state()
             alive = sample.kind == zenoh.SampleKind.PUT
             inbox.put((deliver, str(sample.key_expr), alive))
 
