@@ -11,6 +11,7 @@ from agents.cbr_attacker import CBRAttacker, Positioning
 from agents.players import Keeper, ReactiveAttacker
 from bus.messages import Team, robot_name
 from cbr.casebase import CaseBase
+from cbr.retrieval import Retriever
 from field_sim.profile import WorldProfile, default_profile
 
 Role = Literal["attacker", "defender", "goalie"]
@@ -61,21 +62,25 @@ class RobotSpec:
 
 
 def build_brain(
-    spec: RobotSpec, case_base: CaseBase | None = None, profile: WorldProfile | None = None
+    spec: RobotSpec,
+    case_base: CaseBase | None = None,
+    profile: WorldProfile | None = None,
+    retriever: Retriever | None = None,
 ) -> Brain:
     """The brain `spec` asks for; a CBR attacker retrieves from `case_base` (default:
-    packaged); a defender or goalie plays `profile`'s rules (default: `paper`)."""
+    packaged) with `retriever` (default: a fast engine over it); a defender or goalie plays
+    `profile`'s rules (default: `paper`), and the attackers are calibrated to its carpet."""
     if spec.role != "attacker":
         return Keeper(spec.name, spec.role, profile=profile)
     carpet = (profile if profile is not None else default_profile()).ball_deceleration
     if spec.approach == "reactive":
         return ReactiveAttacker(spec.name, carpet=carpet)
-    from cbr.fast import FastRetriever
-
     base = case_base if case_base is not None else CaseBase.load()
-    return CBRAttacker(
-        spec.name, base, FastRetriever(base), positioning=spec.positioning, carpet=carpet
-    )
+    if retriever is None:
+        from cbr.fast import FastRetriever
+
+        retriever = FastRetriever(base)
+    return CBRAttacker(spec.name, base, retriever, positioning=spec.positioning, carpet=carpet)
 
 
 def load_case_base(paths: tuple[Path, ...]) -> CaseBase:

@@ -26,10 +26,10 @@ from typing import Final
 import numpy as np
 
 from agents.brain import Brain
-from agents.cbr_attacker import CBRAttacker, Positioning
-from agents.players import Keeper, ReactiveAttacker
+from agents.cbr_attacker import Positioning
+from agents.players import Keeper
 from agents.robot_core import RobotCore
-from agents.spec import RobotSpec, Role
+from agents.spec import Approach, RobotSpec, Role, build_brain
 from bus.keys import MatchKeys
 from bus.membership import make_incarnation
 from bus.memory import MemoryBus
@@ -127,16 +127,17 @@ def brain_factory(
         base = case_base if case_base is not None else CaseBase.load()
         engine = retriever if retriever is not None else FastRetriever(base)
 
-    # The attackers are calibrated to the profile's carpet, as the keepers play its rules.
-    carpet = (profile if profile is not None else default_profile()).ball_deceleration
+    kind: Approach = "cbr" if approach == "cbr" else "reactive"
 
     def make(name: str) -> Brain:
-        team, _ = name.rsplit("-", 1)
+        team, number = name.rsplit("-", 1)
         if team == "defend":
-            return Keeper(name, _defend_role(name), profile=profile)
-        if approach == "cbr":
-            return CBRAttacker(name, base, engine, positioning=positioning, carpet=carpet)
-        return ReactiveAttacker(name, carpet=carpet)
+            spec = RobotSpec(int(number), "defend", _defend_role(name), match=MATCH)
+            return build_brain(spec, profile=profile)
+        attacker = RobotSpec(int(number), "attack", "attacker", kind, positioning, MATCH)
+        if kind == "cbr":
+            return build_brain(attacker, base, profile, engine)
+        return build_brain(attacker, profile=profile)
 
     return make
 
