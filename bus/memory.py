@@ -90,8 +90,10 @@ class MemoryBus:
         # Whether some subscription matches a key, until the subscriptions change.
         self._heard: dict[str, bool] = {}
 
-    def transport(self, name: str = "") -> MemoryTransport:
-        return MemoryTransport(self, name)
+    def transport(self, name: str = "", *, loopback: bool = True) -> MemoryTransport:
+        """Without `loopback` the transport's publications never reach its own
+        subscriptions (as `ZenohTransport(loopback=False)`: a robot does not hear itself)."""
+        return MemoryTransport(self, name, loopback=loopback)
 
     def alive_keys(self) -> list[str]:
         """The keys with at least one token, in the order they first appeared."""
@@ -107,11 +109,12 @@ class MemoryBus:
             self._heard[key] = heard
         return heard
 
-    def _publish(self, key: str, payload: bytes) -> None:
+    def _publish(self, key: str, payload: bytes, origin: MemoryTransport) -> None:
         if not self.heard(key):
             return
+        deaf = None if origin.loopback else origin
         for sub in self._subs:
-            if keys.matches(sub.key_expr, key):
+            if sub.owner is not deaf and keys.matches(sub.key_expr, key):
                 self.schedule(_later(sub, key, payload))
 
     def _declare(self, token: _Token) -> None:
@@ -150,9 +153,10 @@ def _later_liveliness(sub: _LivelinessSub, key: str, alive: bool) -> Callable[[]
 class MemoryTransport:
     """One process's view of a MemoryBus; implements bus.transport.Transport."""
 
-    def __init__(self, bus: MemoryBus, name: str = "") -> None:
+    def __init__(self, bus: MemoryBus, name: str = "", *, loopback: bool = True) -> None:
         self.bus = bus
         self.name = name
+        self.loopback = loopback
         self.stats = TransportStats()
         self._dispatch = Dispatcher(self.stats)
         self._owned: list[_MessageSub | _LivelinessSub | _Token] = []
@@ -171,7 +175,7 @@ class MemoryTransport:
             self.stats.dropped[(key, "closed")] += 1
             return
         self.stats.published[key] += 1
-        self.bus._publish(key, bytes(payload))
+        self.bus._publish(key, bytes(payload), self)
 
     def subscribe(self, key_expr: str, handler: MessageHandler[M], expect: type[M]) -> _MessageSub:
         self._check_open()

@@ -170,7 +170,9 @@ def _spec_of(name: str, brain: Brain) -> RobotSpec:
 
 
 def _memory_transport(name: str, bus: MemoryBus) -> Transport:
-    return bus.transport(name)
+    # As the robot process's session on a plain transport: a robot does not hear its own
+    # beliefs and coordination messages (it would ignore them), so they are not decoded.
+    return bus.transport(name, loopback=False)
 
 
 class InProcessTrial:

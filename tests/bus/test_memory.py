@@ -81,6 +81,22 @@ async def test_a_process_hears_its_own_publications() -> None:
     assert inbox.got == [(K.sim_event, status)]
 
 
+
+async def test_without_loopback_a_process_hears_others_but_not_itself() -> None:
+    bus = MemoryBus()
+    robot = bus.transport("robot", loopback=False)
+    mate = bus.transport("mate")
+    heard_by_robot, heard_by_mate = Inbox(), Inbox()
+    robot.subscribe(K.sim_event, heard_by_robot, Message)
+    mate.subscribe(K.sim_event, heard_by_mate, Message)
+    own = SimStatus("robot", 0.0, 0, 0, False, "lockstep")
+    other = SimStatus("mate", 0.1, 1, 0, False, "lockstep")
+    robot.publish(K.sim_event, own)
+    mate.publish(K.sim_event, other)
+    await settle()
+    assert heard_by_robot.got == [(K.sim_event, other)]
+    assert heard_by_mate.got == [(K.sim_event, own), (K.sim_event, other)]
+
 async def test_wildcards_select_keys() -> None:
     bus = MemoryBus()
     pub, sub = bus.transport(), bus.transport()
