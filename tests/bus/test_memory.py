@@ -81,7 +81,6 @@ async def test_a_process_hears_its_own_publications() -> None:
     assert inbox.got == [(K.sim_event, status)]
 
 
-
 async def test_without_loopback_a_process_hears_others_but_not_itself() -> None:
     bus = MemoryBus()
     robot = bus.transport("robot", loopback=False)
@@ -96,6 +95,7 @@ async def test_without_loopback_a_process_hears_others_but_not_itself() -> None:
     await settle()
     assert heard_by_robot.got == [(K.sim_event, other)]
     assert heard_by_mate.got == [(K.sim_event, own), (K.sim_event, other)]
+
 
 async def test_wildcards_select_keys() -> None:
     bus = MemoryBus()
