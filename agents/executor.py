@@ -25,14 +25,11 @@ from field_sim.geometry import (
     KICKS,
     PASS_MAX_DISTANCE,
     PASS_MIN_DISTANCE,
-    PENALTY_DEPTH,
     THRESHOLD,
     Goal,
     Segment,
     attack_sign,
-    in_penalty_area,
     kick_segment,
-    other_goal,
     wrap_angle,
 )
 
@@ -57,8 +54,6 @@ PRESSURE_RADIUS = 700.0
 RECEIVE_SPEED = 250.0
 RECEIVE_NEAR = 350.0
 NEEDS_BALL = frozenset({"kick", "pass_ball", "dribble"})
-# A kick moving the ball forward stops this far in front of the goalie's area.
-AREA_MARGIN = 400.0
 # A pass this long (mm) may be made with a side kick (whose roll is 1.2 m).
 SIDE_PASS = (800.0, 1700.0)
 # A kick the case sends within this angle (cosine) of the goal's direction is a shot.
@@ -197,7 +192,7 @@ class SequenceExecutor:
         elif _blocked(kick_segment(kind, view.ball, direction), opponents, view) is not None:
             return Outcome(skills.stand(view), abort=f"opponent on the path of {action}")
         else:
-            short = _short_of_area(view.ball, direction, kind, self.play.defending)
+            short = skills.short_of_area(view.ball, direction, kind, self.play.defending)
             if short is not None:
                 # Moving the ball forward, not a shot: it would come to rest in the goalie's
                 # area, so it is kicked (the pass kick's adjustable strength) to stop in front.
@@ -375,22 +370,6 @@ def _at_goal(ball: Point, direction: float, defending: Goal) -> bool:
     if not 0.0 < run <= KICKS["forward"].distance:
         return False
     return abs(ball[1] + run * math.sin(direction)) <= GOAL_HALF_WIDTH
-
-
-def _short_of_area(ball: Point, direction: float, kind: str, defending: Goal) -> float | None:
-    """The roll that stops a `kind` kick from `ball` along `direction` AREA_MARGIN in front
-    of the attacked penalty area, if its full roll would end inside it; else None."""
-    spec = KICKS[kind]
-    roll = spec.distance * (1.0 + 2.0 * spec.distance_sd)  # a long one, not the mean
-    end = (ball[0] + roll * math.cos(direction), ball[1] + roll * math.sin(direction))
-    if not in_penalty_area(end[0], end[1], other_goal(defending)):
-        return None
-    front = attack_sign(defending) * (FIELD_HALF_X - PENALTY_DEPTH - AREA_MARGIN)
-    dx = math.cos(direction) * attack_sign(defending)
-    if dx <= 0.1:
-        return None
-    short = (front - ball[0]) * attack_sign(defending) / dx
-    return short if short >= PASS_MIN_DISTANCE else None
 
 
 def _pass_kick(heading: float, direction: float, distance: float) -> str:

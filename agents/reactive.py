@@ -7,7 +7,9 @@ belief's `has_ball`) and plays it alone: an opponent within about 40 cm of the b
 front of it is dodged diagonally, carrying the ball, before the kick; within SHOOTING_RANGE
 of the goal it shoots at the part of the goal mouth the goalie leaves open ("tries to score
 avoiding the goalie ... turning"); farther out it kicks the ball forward, towards the goal
-(Fig. 13a). A robot whose teammate has the ball backs away from it; each back-up is counted
+(Fig. 13a), and a kick that would come to rest in the goalie's area is struck to stop in
+front of it (`skills.short_of_area`, the CBR team's low-level kick too: the paper's two
+approaches share CMDash'06's skills and differ in "the reasoning engine"). A robot whose teammate has the ball backs away from it; each back-up is counted
 (paper Table 2). Nobody plans a pass. The CBR team plays this too whenever it has no case.
 """
 
@@ -209,6 +211,11 @@ class ReactivePlayer:
             ]
             aim = skills.shot_target(view.ball, seen, self.defending)
             return skills.aim_and_kick(view, "forward", skills.heading_to(view.ball, aim))
+        short = skills.short_of_area(view.ball, to_goal, "forward", self.defending)
+        if short is not None:
+            # It would come to rest in the goalie's area: kicked to stop in front of it,
+            # whence the next grab shoots.
+            return skills.aim_and_kick(view, "pass", to_goal, short)
         return skills.aim_and_kick(view, "forward", to_goal)
 
     def _threat(self, view: View, opponents: Sequence[Point], to_goal: float) -> Point | None:

@@ -22,10 +22,14 @@ from field_sim.geometry import (
     GRAB_REACH,
     HOLD_DISTANCE,
     KICKS,
+    PASS_MIN_DISTANCE,
+    PENALTY_DEPTH,
     ROBOT_LENGTH,
     ROBOT_WIDTH,
     Goal,
     attack_sign,
+    in_penalty_area,
+    other_goal,
     wrap_angle,
 )
 
@@ -56,6 +60,9 @@ MIN_TURN_RATE = 0.3
 # A robot holding the ball kicks once it has held it this long, aimed or not: the league's
 # ball-holding rule (BALL_HOLDING_LIMIT) would make it let go a moment later.
 KICK_BY = BALL_HOLDING_LIMIT - 0.4
+
+# A kick moving the ball forward stops this far in front of the goalie's area.
+AREA_MARGIN = 400.0
 
 # Where in the goal mouth a shot may aim (the posts are at +-400), every 20 mm.
 SHOT_AIMS = tuple(float(y) for y in range(-340, 341, 20))
@@ -166,6 +173,24 @@ def shot_target(ball: Point, opponents: Sequence[Point], defending: Goal) -> Poi
             best = key
     assert best is not None
     return best[2]
+
+
+def short_of_area(ball: Point, direction: float, kind: str, defending: Goal) -> float | None:
+    """The roll that stops a `kind` kick from `ball` along `direction` AREA_MARGIN in front
+    of the attacked penalty area, if its full roll would end inside it; else None. A ball
+    that comes to rest in the goalie's area is the goalie's (CMDash'06's low-level kicks
+    are the same for both approaches: the pass kick's adjustable strength)."""
+    spec = KICKS[kind]
+    roll = spec.distance * (1.0 + 2.0 * spec.distance_sd)  # a long one, not the mean
+    end = (ball[0] + roll * math.cos(direction), ball[1] + roll * math.sin(direction))
+    if not in_penalty_area(end[0], end[1], other_goal(defending)):
+        return None
+    front = attack_sign(defending) * (FIELD_HALF_X - PENALTY_DEPTH - AREA_MARGIN)
+    dx = math.cos(direction) * attack_sign(defending)
+    if dx <= 0.1:
+        return None
+    short = (front - ball[0]) * attack_sign(defending) / dx
+    return short if short >= PASS_MIN_DISTANCE else None
 
 
 def clamp_to_field(point: Point, margin: float = 100.0) -> Point:

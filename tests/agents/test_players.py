@@ -116,6 +116,24 @@ def test_the_reactive_attacker_shoots_only_in_range(ball_x: float, shoots: bool)
         assert command.action == "kick" and command.kick == "forward"
 
 
+@pytest.mark.parametrize(
+    ("ball_x", "kick", "roll"),
+    [(300.0, "pass", 1350.0), (600.0, "pass", 1050.0), (-200.0, "forward", None)],
+    ids=["2400-from-goal", "2100-from-goal", "2900-from-goal"],
+)
+def test_out_of_range_the_ball_is_kicked_to_stop_in_front_of_the_goalies_area(
+    ball_x: float, kick: str, roll: float | None
+) -> None:
+    # A forward kick from 2.05-2.7 m would come to rest in the goalie's area: the pass kick
+    # stops it 400 mm in front (x 1650), within shooting range of the next grab, as the CBR
+    # team's "move the ball forward" does (the same low-level kicks for both approaches).
+    pose = (ball_x - geometry.HOLD_DISTANCE, 0.0, 0.0)
+    command = ReactivePlayer().act(view(pose, (ball_x, 0.0), holding=True), [], [(2530.0, 0.0)])
+    assert (command.action, command.kick, command.kick_distance) == ("kick", kick, roll)
+    if roll is not None:
+        assert math.dist((ball_x + roll, 0.0), (2700.0, 0.0)) <= SHOOTING_RANGE
+
+
 def test_the_reactive_attacker_kicks_before_the_ball_holding_limit() -> None:
     player = ReactivePlayer()
     far = (-1500.0, 0.0)
