@@ -2,15 +2,16 @@
 
 "The robots always try to go after the ball as fast as possible and move alone towards the
 attacking goal": the robot nearer a free ball goes for it (the other stands off, so the two
-never fight for it). The robot with the ball says so (its
-belief's `has_ball`) and plays it alone: an opponent within about 40 cm of the ball and in
-front of it is dodged diagonally, carrying the ball, before the kick; within SHOOTING_RANGE
-of the goal it shoots at the part of the goal mouth the goalie leaves open ("tries to score
-avoiding the goalie ... turning"); farther out it kicks the ball forward, towards the goal
-(Fig. 13a), and a kick that would come to rest in the goalie's area is struck to stop in
-front of it (`skills.short_of_area`, the CBR team's low-level kick too: the paper's two
-approaches share CMDash'06's skills and differ in "the reasoning engine"). A robot whose teammate has the ball backs away from it; each back-up is counted
-(paper Table 2). Nobody plans a pass. The CBR team plays this too whenever it has no case.
+never fight for it). The robot with the ball says so (its belief's `has_ball`) and plays it
+alone: an opponent within about 40 cm of the ball and in front of it is dodged diagonally,
+carrying the ball, before the kick; within SHOOTING_RANGE of the goal it shoots at the part
+of the goal mouth the goalie leaves open ("tries to score avoiding the goalie ...
+turning"); farther out it kicks the ball forward, towards the goal (Fig. 13a), and a kick
+that would come to rest in the goalie's area is struck to stop in front of it
+(`skills.short_of_area`, the CBR team's low-level kick too: the paper's two approaches share
+CMDash'06's skills and differ in "the reasoning engine"). A robot whose teammate has the
+ball backs away from it; each back-up is counted (paper Table 2). Nobody plans a pass. The
+CBR team plays this too whenever it has no case.
 """
 
 from __future__ import annotations
