@@ -123,6 +123,7 @@ def brain_factory(
     one case base and engine."""
     if approach not in ("cbr", "reactive"):
         raise ValueError(f"approach must be cbr or reactive, got {approach!r}")
+    base, engine = None, None
     if approach == "cbr":
         base = case_base if case_base is not None else CaseBase.load()
         engine = retriever if retriever is not None else FastRetriever(base)
@@ -133,11 +134,9 @@ def brain_factory(
         team, number = name.rsplit("-", 1)
         if team == "defend":
             spec = RobotSpec(int(number), "defend", _defend_role(name), match=MATCH)
-            return build_brain(spec, profile=profile)
-        attacker = RobotSpec(int(number), "attack", "attacker", kind, positioning, MATCH)
-        if kind == "cbr":
-            return build_brain(attacker, base, profile, engine)
-        return build_brain(attacker, profile=profile)
+        else:
+            spec = RobotSpec(int(number), "attack", "attacker", kind, positioning, MATCH)
+        return build_brain(spec, base, profile, engine)
 
     return make
 
