@@ -1,6 +1,8 @@
 """The defender and the goalie of paper §6.1.1: each keeps to a home region it never
 leaves. With the ball inside the region it goes to the ball and clears it; otherwise it
-waits on the region's boundary, facing the ball.
+waits on the region's boundary, facing the ball. A clearance that an attacker's body stands
+across is turned past it first (`skills.heading_past`, "turning before kicking", §6): struck
+into the body from a hand's breadth, the ball would only come back off it.
 
 The defending team defends the cyan goal (+x) by default. What the paper leaves open comes
 from the world profile (`field_sim.profile`): how far the defender's region reaches, when it
@@ -262,6 +264,11 @@ class RegionKeeper:
             return view.command("kick", kick="forward")
         if view.holding:
             direction = self.clearing(view.ball, opponents)
+            # An attacker's body across the clearance's first stretch would only send the
+            # ball back off it: the keeper turns past it first, as any robot kicking does.
+            past = skills.heading_past(view.ball, direction, opponents, view.pose[2])
+            if past is not None:
+                direction = past
             length = self.clearance(view.ball, direction)
             if length is None:
                 return skills.aim_and_kick(view, "forward", direction)

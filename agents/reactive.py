@@ -24,8 +24,6 @@ from agents import skills
 from agents.skills import Point, View
 from bus.messages import MotorCommand
 from field_sim.geometry import (
-    FIELD_HALF_X,
-    FIELD_HALF_Y,
     KICKS,
     Goal,
     in_penalty_area,
@@ -57,12 +55,6 @@ SUPPORT_ASIDE = 700.0
 SUPPORT_CLEARANCE = 400.0
 # A robot backing up keeps this far from the ball.
 BACK_UP_DISTANCE = 900.0
-
-
-def _stays_in(start: Point, heading: float, distance: float) -> bool:
-    x = start[0] + distance * math.cos(heading)
-    y = start[1] + distance * math.sin(heading)
-    return abs(x) < FIELD_HALF_X - 100.0 and abs(y) < FIELD_HALF_Y - 100.0
 
 
 @dataclass(frozen=True)
@@ -176,7 +168,7 @@ class ReactivePlayer:
                 # off the field), then kick.
                 bearing = math.atan2(threat[1] - view.ball[1], threat[0] - view.ball[0])
                 heading = to_goal - math.copysign(DODGE_ANGLE, math.sin(bearing - to_goal))
-                if not _stays_in(view.ball, heading, DODGE_STEP + 300.0):
+                if not skills.stays_in(view.ball, heading, DODGE_STEP + 300.0):
                     heading = 2.0 * to_goal - heading
                 self._dodge = _Dodge(heading, view.ball, view.time)
         dodge = self._dodge
@@ -195,7 +187,7 @@ class ReactivePlayer:
             if (
                 blocked
                 and not in_range
-                and _stays_in(view.ball, dodge.heading, KICKS["forward"].distance)
+                and skills.stays_in(view.ball, dodge.heading, KICKS["forward"].distance)
             ):
                 # Still blocked after the dodge: kick past the opponent along the diagonal.
                 return skills.aim_and_kick(view, "forward", dodge.heading)

@@ -64,6 +64,15 @@ KICK_BY = BALL_HOLDING_LIMIT - 0.4
 # A kick moving the ball forward stops this far in front of the goalie's area.
 AREA_MARGIN = 400.0
 
+# A kick's first BLOCK_LENGTH is in the way of an opponent's body across it; turning before
+# kicking ("they try to avoid opponents (turning before kicking ...)", paper §6) tries
+# headings up to MAX_SIDESTEP either side, in steps of SIDESTEP. Only opponents within
+# NEAR_BALL of the ball are considered (the paper's "approximately 40 cm").
+BLOCK_LENGTH = 700.0
+SIDESTEP = math.radians(15.0)
+MAX_SIDESTEP = math.radians(90.0)
+NEAR_BALL = 400.0
+
 # Where in the goal mouth a shot may aim (the posts are at +-400), every 20 mm.
 SHOT_AIMS = tuple(float(y) for y in range(-340, 341, 20))
 # Half the width an opponent's body may block across a shot: more than half its width,
@@ -191,6 +200,47 @@ def short_of_area(ball: Point, direction: float, kind: str, defending: Goal) -> 
         return None
     short = (front - ball[0]) * attack_sign(defending) / dx
     return short if short >= PASS_MIN_DISTANCE else None
+
+
+def stays_in(start: Point, heading: float, distance: float) -> bool:
+    """Whether a ball rolling `distance` from `start` along `heading` ends on the field, with
+    a 100 mm margin."""
+    x = start[0] + distance * math.cos(heading)
+    y = start[1] + distance * math.sin(heading)
+    return abs(x) < FIELD_HALF_X - 100.0 and abs(y) < FIELD_HALF_Y - 100.0
+
+
+def body_across(start: Point, heading: float, body: Point) -> bool:
+    """Whether a robot whose centre is at `body` stands across the first BLOCK_LENGTH of a
+    kick from `start` along `heading`."""
+    ux, uy = math.cos(heading), math.sin(heading)
+    bx, by = body[0] - start[0], body[1] - start[1]
+    along = bx * ux + by * uy
+    side = abs(-bx * uy + by * ux)
+    return 0.0 < along < BLOCK_LENGTH and side < BODY_HALF_WIDTH + BALL_RADIUS
+
+
+def heading_past(
+    ball: Point, heading: float, opponents: Sequence[Point], facing_now: float
+) -> float | None:
+    """Turning before kicking: `heading` if no opponent within NEAR_BALL of the ball stands
+    across its first stretch, else the nearest heading within MAX_SIDESTEP that passes them
+    all and whose forward kick stays on the field (of two, the one nearer `facing_now`, the
+    robot's heading); None when every one is blocked."""
+    near = [o for o in opponents if math.dist(o, ball) <= NEAR_BALL]
+    roll = KICKS["forward"].distance
+    for step in range(round(MAX_SIDESTEP / SIDESTEP) + 1):
+        turns = sorted(
+            {step * SIDESTEP, -step * SIDESTEP},
+            key=lambda turn: abs(wrap_angle(heading + turn - facing_now)),
+        )
+        for turn in turns:
+            candidate = heading + turn
+            if any(body_across(ball, candidate, o) for o in near):
+                continue
+            if step == 0 or stays_in(ball, candidate, roll):
+                return candidate
+    return None
 
 
 def clamp_to_field(point: Point, margin: float = 100.0) -> Point:

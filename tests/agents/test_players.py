@@ -333,3 +333,28 @@ def test_the_defender_clears_by_its_profile(
         assert command.kick_distance is None
     else:
         assert command.kick_distance == pytest.approx(distance)
+
+
+@pytest.mark.parametrize(
+    ("attacker", "turns"),
+    [((900.0, 900.0), False), ((1323.2233, 176.7767), True)],
+    ids=["way-clear", "attacker-across"],
+)
+def test_the_defender_turns_past_an_attackers_body_before_clearing(
+    attacker: tuple[float, float], turns: bool
+) -> None:
+    # Holding the ball at (1500, 0) facing its "wide" clearance (135 degrees): with an
+    # attacker 250 mm along that line it turns on towards 180 degrees, the nearest heading
+    # past the attacker whose kick stays on the field (90 degrees would go out), instead of
+    # kicking the ball back off the attacker's body.
+    heading = 0.75 * math.pi
+    pose = (1500.0 - geometry.HOLD_DISTANCE * math.cos(heading),
+            -geometry.HOLD_DISTANCE * math.sin(heading), heading)  # fmt: skip
+    keeper = Keeper("defend-1", "defender")
+    command = keeper.on_percept(
+        percept("defend-1", pose, (1500.0, 0.0), tick=1, holding=True, opponents=[attacker])
+    ).command
+    if turns:
+        assert (command.action, command.omega > 0.0) == ("walk", True)
+    else:
+        assert (command.action, command.kick) == ("kick", "forward")

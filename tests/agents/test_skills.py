@@ -150,3 +150,58 @@ def test_every_brain_is_calibrated_to_the_profiles_carpet(profile: str) -> None:
             else:
                 assert isinstance(brain, ReactiveAttacker | Keeper)
                 assert brain.carpet == rules.ball_deceleration
+
+
+# The ball at (1500, 0), kicked along 135 degrees; an opponent's centre 250 mm along that
+# line stands across it, and so does one 30 degrees off it (125 mm aside); 45 degrees off,
+# 177 mm aside, it leaves the ball room.
+BALL = (1500.0, 0.0)
+ACROSS = (1500.0 + 250.0 * math.cos(0.75 * math.pi), 250.0 * math.sin(0.75 * math.pi))
+
+
+@pytest.mark.parametrize(
+    ("opponents", "facing", "expected"),
+    [
+        ([], 0.75 * math.pi, 0.75 * math.pi),
+        ([(900.0, 900.0)], 0.75 * math.pi, 0.75 * math.pi),
+        # 45 degrees either side passes it; 90 degrees would roll out over the side line.
+        ([ACROSS], 0.7 * math.pi, math.pi),
+        ([ACROSS], 0.8 * math.pi, math.pi),
+        # Bodies all round the ball: no heading within 90 degrees passes them.
+        (
+            [(BALL[0] + 200.0 * math.cos(a), 200.0 * math.sin(a)) for a in (2.0, 2.4, 2.8, 3.2)],
+            0.75 * math.pi,
+            None,
+        ),
+    ],
+    ids=["nobody", "far-off", "across-facing-left", "across-facing-right", "surrounded"],
+)
+def test_turning_before_kicking_finds_the_nearest_heading_past_a_body(
+    opponents: list[tuple[float, float]], facing: float, expected: float | None
+) -> None:
+    got = skills.heading_past(BALL, 0.75 * math.pi, opponents, facing)
+    if expected is None:
+        assert got is None
+    else:
+        assert got == pytest.approx(expected)
+
+
+@pytest.mark.parametrize(
+    ("body", "across"),
+    [((1250.0, 0.0), False), ((1700.0, 0.0), True), ((1700.0, 172.0), True),
+     ((1700.0, 173.0), False), ((2300.0, 0.0), False)],
+    ids=["behind", "ahead", "just-across", "just-aside", "beyond-the-first-stretch"],
+)  # fmt: skip
+def test_a_body_is_across_a_kick_within_its_first_stretch(
+    body: tuple[float, float], across: bool
+) -> None:
+    assert skills.body_across(BALL, 0.0, body) is across
+
+
+@pytest.mark.parametrize(
+    ("facing", "expected"), [(0.3, math.pi / 4), (-0.3, -math.pi / 4)], ids=["left", "right"]
+)
+def test_of_two_headings_past_a_body_the_one_nearer_the_robots_heading_is_taken(
+    facing: float, expected: float
+) -> None:
+    assert skills.heading_past((0.0, 0.0), 0.0, [(250.0, 0.0)], facing) == pytest.approx(expected)
