@@ -64,10 +64,11 @@ KICK_BY = BALL_HOLDING_LIMIT - 0.4
 # A kick moving the ball forward stops this far in front of the goalie's area.
 AREA_MARGIN = 400.0
 
-# A kick's first BLOCK_LENGTH is in the way of an opponent's body across it; turning before
-# kicking ("they try to avoid opponents (turning before kicking ...)", paper §6) tries
-# headings up to MAX_SIDESTEP either side, in steps of SIDESTEP. Only opponents within
-# NEAR_BALL of the ball are considered (the paper's "approximately 40 cm").
+# A body across the first BLOCK_LENGTH of a kick's roll is in its way (farther on, the ball
+# has strayed and the body moved); turning before kicking ("they try to avoid opponents
+# (turning before kicking ...)", paper §6) tries headings up to MAX_SIDESTEP either side, in
+# steps of SIDESTEP. Only opponents within NEAR_BALL of the ball count (the paper's
+# "approximately 40 cm").
 BLOCK_LENGTH = 700.0
 SIDESTEP = math.radians(15.0)
 MAX_SIDESTEP = math.radians(90.0)
