@@ -265,7 +265,7 @@ class RegionKeeper:
         if view.holding:
             direction = self.clearing(view.ball, opponents)
             # An attacker's body across the clearance's first stretch would only send the
-            # ball back off it: the keeper turns past it first, as any robot kicking does.
+            # ball back off it: the keeper turns past it first.
             past = skills.heading_past(view.ball, direction, opponents, view.pose[2])
             if past is not None:
                 direction = past
