@@ -92,3 +92,41 @@ def test_the_league_limit_counts_from_the_grab_not_from_the_case_now_played(
     held.update(later)  # the brain's, every tick
     executor = SequenceExecutor(play, "attack-1", started=3.6, held=held if shared else None)
     assert executor.step(later, {}, []).command.action == action
+
+
+SHOT_CASE = """
+[[case]]
+id = "shoot"
+defending_goal = "yellow"
+ball = [1600, 0]
+ball_scope = [700, 500]
+[[case.role]]
+offset = [-200, 0]
+actions = [["get_ball"], ["kick", "forward"]]
+"""
+
+
+@pytest.mark.parametrize(
+    ("opponent", "sigma", "abort"),
+    [
+        # 200 mm in front: every aim at the goal mouth passes within 71 mm of its centre.
+        ((2000.0, 0.0), 0.0, "opponent on the path of kick(forward)"),
+        # The same, but a 60 mm doubt twice over may put it past the ball's way.
+        ((2000.0, 0.0), 60.0, None),
+        # 300 mm aside: the shot is aimed past it.
+        ((2000.0, 300.0), 0.0, None),
+        # The goalie on its line: the shot is aimed past it, and it is far from the ball.
+        ((2530.0, 0.0), 0.0, None),
+    ],
+    ids=["in-front", "in-front-within-doubt", "aside", "goalie"],
+)
+def test_a_shot_that_a_body_stands_across_is_given_up(
+    opponent: tuple[float, float], sigma: float, abort: str | None
+) -> None:
+    case = case_base(SHOT_CASE)["shoot"]
+    play = Play(case, 0, {"attack-1": 0}, (1800.0, 0.0), "yellow")
+    executor = SequenceExecutor(play, "attack-1", started=0.0)
+    pose = (1800.0 - HOLD_DISTANCE, 0.0, 0.0)
+    seen = View.of(percept("attack-1", pose, (1800.0, 0.0), tick=10, holding=True))
+    outcome = executor.step(replace(seen, opponent_sigma=sigma), {}, [opponent])
+    assert outcome.abort == abort
