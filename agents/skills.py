@@ -211,14 +211,13 @@ def stays_in(start: Point, heading: float, distance: float) -> bool:
     return abs(x) < FIELD_HALF_X - 100.0 and abs(y) < FIELD_HALF_Y - 100.0
 
 
-def body_across(start: Point, heading: float, body: Point, slack: float = 0.0) -> bool:
+def body_across(start: Point, heading: float, body: Point) -> bool:
     """Whether a robot whose centre is at `body` stands across the first BLOCK_LENGTH of a
-    kick from `start` along `heading`; with `slack`, taken that much farther from the line
-    (an estimate's doubt about it)."""
+    kick from `start` along `heading`."""
     ux, uy = math.cos(heading), math.sin(heading)
     bx, by = body[0] - start[0], body[1] - start[1]
     along = bx * ux + by * uy
-    side = abs(-bx * uy + by * ux) + slack
+    side = abs(-bx * uy + by * ux)
     return 0.0 < along < BLOCK_LENGTH and side < BODY_HALF_WIDTH + BALL_RADIUS
 
 
