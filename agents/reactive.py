@@ -30,8 +30,6 @@ from field_sim.geometry import (
     other_goal,
 )
 
-# Opponents farther from the ball than this are not considered at all.
-OPPONENT_RADIUS = 400.0
 # From this close to the goal (the ball's distance to the goal centre) the robot shoots,
 # aiming where the goalie leaves the goal open: a forward kick from there still crosses the
 # goal line at half its launch speed or more (the carpet slows it evenly, so within three
@@ -200,7 +198,7 @@ class ReactivePlayer:
             seen = [
                 o
                 for o in opponents
-                if math.dist(o, view.ball) <= OPPONENT_RADIUS or in_penalty_area(*o, attacked)
+                if math.dist(o, view.ball) <= skills.NEAR_BALL or in_penalty_area(*o, attacked)
             ]
             aim = skills.shot_target(view.ball, seen, self.defending)
             return skills.aim_and_kick(view, "forward", skills.heading_to(view.ball, aim))
@@ -212,8 +210,8 @@ class ReactivePlayer:
         return skills.aim_and_kick(view, "forward", to_goal)
 
     def _threat(self, view: View, opponents: Sequence[Point], to_goal: float) -> Point | None:
-        """The nearest opponent within OPPONENT_RADIUS of the ball and ahead of it."""
-        near = [o for o in opponents if math.dist(o, view.ball) <= OPPONENT_RADIUS]
+        """The nearest opponent within `skills.NEAR_BALL` of the ball and ahead of it."""
+        near = [o for o in opponents if math.dist(o, view.ball) <= skills.NEAR_BALL]
         ahead = [
             o
             for o in near

@@ -67,8 +67,8 @@ AREA_MARGIN = 400.0
 # A body across the first BLOCK_LENGTH of a kick's roll is in its way (farther on, the ball
 # has strayed and the body moved); turning before kicking ("they try to avoid opponents
 # (turning before kicking ...)", paper §6) tries headings up to MAX_SIDESTEP either side, in
-# steps of SIDESTEP. Only opponents within NEAR_BALL of the ball count (the paper's
-# "approximately 40 cm").
+# steps of SIDESTEP. Only opponents within NEAR_BALL of the ball count, here and in the
+# reactive player's decisions (the paper's "approximately 40 cm away at most", §6.3.1).
 BLOCK_LENGTH = 700.0
 SIDESTEP = math.radians(15.0)
 MAX_SIDESTEP = math.radians(90.0)
