@@ -28,6 +28,7 @@ from agents.election import (
     Election,
 )
 from agents.estimate import BallFilter, OpponentFilter, PoseFilter
+from agents.executor import shot_shut
 from agents.reactive import Mate, ReactivePlayer
 from agents.repair import implied_by
 from agents.reuse import (
@@ -56,7 +57,7 @@ from bus.messages import (
 )
 from cbr.casebase import CaseBase
 from cbr.model import Problem
-from cbr.retrieval import Retriever
+from cbr.retrieval import Retrieval, Retriever, finish
 from field_sim.geometry import BALL_DECELERATION, Goal
 
 __all__ = [
@@ -300,7 +301,7 @@ class CBRAttacker:
         # A rolling ball is judged where it will stop: the case must fit the ball it gets.
         ball = skills.ball_rest(view)
         problem = Problem.of(self.defending, ball, team, self._opponent_points())
-        result = self.retriever.retrieve(problem)
+        result = self._playable(problem, self.retriever.retrieve(problem))
         if result.retrieved is None:
             return  # default behaviour now, a new retrieval at the next tick
         roles = tuple(
@@ -315,6 +316,17 @@ class CBRAttacker:
             ball_sigma=self._ball_sigma,
         )
         self.protocol.apply_case(message)
+
+    def _playable(self, problem: Problem, result: Retrieval) -> Retrieval:
+        """The case to play of `result`: its first whose opening shot no body shuts (the
+        executor would give the others up at their kick: `agents.executor.shot_shut`)."""
+        sigma = self.opponent_filter.sigma
+        for k, candidate in enumerate(result.candidates):
+            if not shot_shut(
+                candidate.case, problem.ball, problem.opponents, self.defending, sigma
+            ):
+                return result if k == 0 else finish(problem, [candidate])
+        return Retrieval(())
 
     # --- acting: the command ----------------------------------------------------------
 

@@ -58,6 +58,9 @@ NEEDS_BALL = frozenset({"kick", "pass_ball", "dribble"})
 SIDE_PASS = (800.0, 1700.0)
 # A kick the case sends within this angle (cosine) of the goal's direction is a shot.
 SHOT_CONE = math.cos(math.radians(50.0))
+# A body is across a shot only beyond this many times the doubt of its estimate (about 95 %):
+# at one σ, 100 mm of localisation noise had cases given up 2.2 times as often as without.
+SHOT_DOUBT = 2.0
 
 
 @dataclass(frozen=True)
@@ -188,7 +191,11 @@ class SequenceExecutor:
         kind = str(action.args[0])
         direction, shot = self._kick_direction(view, self.index, opponents)
         if shot:
-            pass  # the kick skill aims a shot past the goalie: it is not "in the way"
+            # The kick skill aims a shot past the goalie, so the goalie is not in its way; a
+            # field player's body across its first stretch is, as any opponent on a kick's
+            # path is (the paper's free path, §4.3.1). Retrieval judges the same (`shot_shut`).
+            if _body_across_shot(view.ball, direction, opponents, view.opponent_sigma):
+                return Outcome(skills.stand(view), abort=f"opponent on the path of {action}")
         elif _blocked(kick_segment(kind, view.ball, direction), opponents, view) is not None:
             return Outcome(skills.stand(view), abort=f"opponent on the path of {action}")
         else:
@@ -396,6 +403,37 @@ def _behind(target: Point, heading: float) -> Point:
     return (
         target[0] - HOLD_DISTANCE * math.cos(heading),
         target[1] - HOLD_DISTANCE * math.sin(heading),
+    )
+
+
+def shot_shut(
+    case: Case, ball: Point, opponents: Sequence[Point], defending: Goal, sigma: float
+) -> bool:
+    """Whether `case`, anchored at `ball`, opens with a shot from there that a body stands
+    across (`sigma`: the doubt of the opponents' estimates). The case's own trajectory may be
+    free while the shot the kick skill aims past the goalie is not: the executor would give
+    the case up at its first kick, and retrieval would pick it again."""
+    if not case.ball_path:
+        return False
+    segment = case.ball_path[0]
+    if math.hypot(*segment.start) > 1.0:
+        return False  # the first kick is from elsewhere: judged there, when it comes
+    direction = _direction(segment)
+    if not (_at_goal(ball, direction, defending) or _designed_shot(case, segment, defending)):
+        return False
+    aim = skills.heading_to(ball, skills.shot_target(ball, opponents, defending))
+    return _body_across_shot(ball, aim, opponents, sigma)
+
+
+def _body_across_shot(
+    ball: Point, direction: float, opponents: Sequence[Point], sigma: float
+) -> bool:
+    """Whether an opponent near the ball stands across the first stretch of a shot from
+    `ball` along `direction`, beyond SHOT_DOUBT times the doubt `sigma` of its estimate."""
+    slack = SHOT_DOUBT * sigma
+    return any(
+        math.dist(o, ball) <= skills.NEAR_BALL and skills.body_across(ball, direction, o, slack)
+        for o in opponents
     )
 
 

@@ -211,13 +211,14 @@ def stays_in(start: Point, heading: float, distance: float) -> bool:
     return abs(x) < FIELD_HALF_X - 100.0 and abs(y) < FIELD_HALF_Y - 100.0
 
 
-def body_across(start: Point, heading: float, body: Point) -> bool:
+def body_across(start: Point, heading: float, body: Point, slack: float = 0.0) -> bool:
     """Whether a robot whose centre is at `body` stands across the first BLOCK_LENGTH of a
-    kick from `start` along `heading`."""
+    kick from `start` along `heading`; with `slack`, taken that much farther from the line
+    (an estimate's doubt about it)."""
     ux, uy = math.cos(heading), math.sin(heading)
     bx, by = body[0] - start[0], body[1] - start[1]
     along = bx * ux + by * uy
-    side = abs(-bx * uy + by * ux)
+    side = abs(-bx * uy + by * ux) + slack
     return 0.0 < along < BLOCK_LENGTH and side < BODY_HALF_WIDTH + BALL_RADIUS
 
 

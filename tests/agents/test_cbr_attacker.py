@@ -19,7 +19,7 @@ from bus.messages import (
     RoleAssignment,
     SequenceDone,
 )
-from tests.agents.harness import Team
+from tests.agents.harness import Team, case_base
 
 DEFENDER = (500.0, 0.0)
 GETTER_SPOT = (-200.0, 0.0, 0.0)
@@ -323,3 +323,40 @@ def test_an_epoch_first_seen_in_a_belief_takes_its_coordinator_from_the_belief()
     assert (fresh.election.fence, fresh.election.coordinator) == (elected.fence, "attack-1")
     fresh.on_message(team.sent(CaseAssigned)[0])
     assert fresh.reuse is not None and fresh.state == "ADAPT"
+
+
+SHOT_OR_ASIDE = """
+[[case]]
+id = "shoot"
+defending_goal = "yellow"
+ball = [1500, 0]
+ball_scope = [500, 800]
+[[case.role]]
+offset = [-200, 0]
+actions = [["get_ball"], ["kick", "forward"]]
+
+[[case]]
+id = "aside"
+defending_goal = "yellow"
+ball = [1500, 0]
+ball_scope = [500, 800]
+[[case.role]]
+offset = [-300, 0]
+actions = [["get_ball"], ["kick", "left"]]
+"""
+
+
+@pytest.mark.parametrize(
+    ("opponents", "case_id"),
+    [([(2530.0, 0.0)], "shoot"), ([(2530.0, 0.0), (1812.0, 441.0)], "aside")],
+    ids=["shot-open", "a-body-across-the-shot"],
+)
+def test_the_coordinator_passes_over_a_shot_that_a_body_shuts(
+    opponents: list[tuple[float, float]], case_id: str
+) -> None:
+    # The shot case ranks first (its robot needs no walk) and its own trajectory, straight
+    # up the field, is free either way; the shot aimed at the open goal is not.
+    team = Team.of(base=case_base(SHOT_OR_ASIDE))
+    team.begin({"attack-1": (1300.0, 600.0, 0.0), "attack-2": (0.0, -1500.0, 0.0)},
+               (1500.0, 600.0), opponents=opponents)  # fmt: skip
+    assert [m.case_id for m in team.sent(CaseAssigned)] == [case_id]

@@ -6,8 +6,8 @@ from dataclasses import replace
 
 import pytest
 
-from agents.executor import Play, SequenceExecutor, _blocked
-from agents.skills import HoldClock, View
+from agents.executor import Play, SequenceExecutor, _blocked, shot_shut
+from agents.skills import HoldClock, Point, View
 from field_sim.geometry import HOLD_DISTANCE, kick_segment
 from tests.agents.harness import case_base, percept
 
@@ -92,3 +92,60 @@ def test_the_league_limit_counts_from_the_grab_not_from_the_case_now_played(
     held.update(later)  # the brain's, every tick
     executor = SequenceExecutor(play, "attack-1", started=3.6, held=held if shared else None)
     assert executor.step(later, {}, []).command.action == action
+
+
+SHOT_CASE = """
+[[case]]
+id = "shoot"
+defending_goal = "yellow"
+ball = [1500, 0]
+ball_scope = [500, 800]
+[[case.role]]
+offset = [-200, 0]
+actions = [["get_ball"], ["kick", "forward"]]
+"""
+SHOT_BALL = (1500.0, 600.0)
+GOALIE = (2530.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("defender", "sigma", "shut"),
+    [
+        ((1812.0, 441.0), 0.0, True),  # 35 cm up every shot's line from here, off the case's
+        ((1812.0, 441.0), 20.0, True),  # the same, beyond twice a small doubt
+        ((1812.0, 441.0), 60.0, False),  # within twice its doubt of clear: not beyond doubt
+        ((1812.0, 900.0), 0.0, False),  # beside the ball, not across the shot
+        ((2000.0, 250.0), 0.0, False),  # across it, but farther than 40 cm from the ball
+    ],
+    ids=["across", "across-beyond-doubt", "across-within-doubt", "beside", "beyond-40-cm"],
+)
+def test_a_shot_that_a_body_stands_across_is_given_up_and_passed_over(
+    defender: Point, sigma: float, shut: bool
+) -> None:
+    """The case's own trajectory (straight up the field from this ball) is free of the
+    defender; the shot the kick skill aims at the open goal is not."""
+    case = case_base(SHOT_CASE)["shoot"]
+    opponents = [GOALIE, defender]
+    assert shot_shut(case, SHOT_BALL, opponents, "yellow", sigma) is shut
+    play = Play(case, 0, {"attack-1": 0}, SHOT_BALL, "yellow")
+    executor = SequenceExecutor(play, "attack-1", started=0.0)
+    pose = (SHOT_BALL[0] - HOLD_DISTANCE, SHOT_BALL[1], 0.0)
+    seen = View.of(percept("attack-1", pose, SHOT_BALL, tick=5, holding=True))
+    outcome = executor.step(replace(seen, opponent_sigma=sigma), {}, opponents)
+    assert outcome.abort == ("opponent on the path of kick(forward)" if shut else None)
+
+
+@pytest.mark.parametrize(
+    "actions",
+    [
+        [["get_ball"], ["kick", "left"]],  # not at the goal
+        [["get_ball"], ["dribble", 300, 0], ["kick", "forward"]],  # the shot is from elsewhere
+    ],
+    ids=["a-side-kick", "a-shot-after-a-dribble"],
+)
+def test_only_a_case_opening_with_a_shot_from_the_ball_is_shut_at_retrieval(
+    actions: list[list[object]],
+) -> None:
+    text = SHOT_CASE.replace('[["get_ball"], ["kick", "forward"]]', repr(actions))
+    case = case_base(text.replace("'", '"'))["shoot"]
+    assert not shot_shut(case, SHOT_BALL, [GOALIE, (1812.0, 441.0)], "yellow", 0.0)

@@ -187,15 +187,17 @@ def test_turning_before_kicking_finds_the_nearest_heading_past_a_body(
 
 
 @pytest.mark.parametrize(
-    ("body", "across"),
-    [((1250.0, 0.0), False), ((1700.0, 0.0), True), ((1700.0, 172.0), True),
-     ((1700.0, 173.0), False), ((2300.0, 0.0), False)],
-    ids=["behind", "ahead", "just-across", "just-aside", "beyond-the-first-stretch"],
+    ("body", "slack", "across"),
+    [((1250.0, 0.0), 0.0, False), ((1700.0, 0.0), 0.0, True), ((1700.0, 172.0), 0.0, True),
+     ((1700.0, 173.0), 0.0, False), ((2300.0, 0.0), 0.0, False),
+     ((1700.0, 122.0), 50.0, True), ((1700.0, 123.0), 50.0, False)],
+    ids=["behind", "ahead", "just-across", "just-aside", "beyond-the-first-stretch",
+         "just-across-taken-50-mm-off", "just-aside-taken-50-mm-off"],
 )  # fmt: skip
 def test_a_body_is_across_a_kick_within_its_first_stretch(
-    body: tuple[float, float], across: bool
+    body: tuple[float, float], slack: float, across: bool
 ) -> None:
-    assert skills.body_across(BALL, 0.0, body) is across
+    assert skills.body_across(BALL, 0.0, body, slack) is across
 
 
 @pytest.mark.parametrize(
