@@ -318,10 +318,13 @@ class CBRAttacker:
         self.protocol.apply_case(message)
 
     def _playable(self, problem: Problem, result: Retrieval) -> Retrieval:
-        """The case to play of `result`: its first whose opening shot no body shuts (the
-        executor would give the others up at their kick: `agents.executor.shot_shut`)."""
+        """The case to play of `result`: its first that was not given up just now from here
+        (`Coordination.retry_barred`) and whose opening shot no body shuts (the executor
+        would give it up at its kick: `agents.executor.shot_shut`)."""
         sigma = self.opponent_filter.sigma
         for k, candidate in enumerate(result.candidates):
+            if self.protocol.retry_barred(candidate.id, problem.ball):
+                continue
             if not shot_shut(
                 candidate.case, problem.ball, problem.opponents, self.defending, sigma
             ):

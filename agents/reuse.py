@@ -70,6 +70,15 @@ DRIFT_SIGMAS = 3.0
 # ARRIVAL_SIGMAS standard deviations of the robot's own position estimate.
 ARRIVAL_TOLERANCE = 150.0
 ARRIVAL_SIGMAS = 2.0
+# A case given up is not retrieved again for RETRY_AFTER seconds while the ball is within
+# RETRY_DISTANCE of where that case was anchored: from the same place the same case meets
+# the same end (the same opponent across its kick, the same body on a robot's way to its
+# spot), and the team would retrieve it, adapt and give it up for ever.
+RETRY_AFTER = 2.0
+RETRY_DISTANCE = 300.0
+# A case given up because a robot left the team fits as well as before: a teammate's Abort
+# for that is no bar to it (any other reason it gives is).
+LEFT_THE_TEAM = "left the team"
 
 
 @dataclass
@@ -120,6 +129,8 @@ class Coordination:
         self.reuse: Reuse | None = None
         self.cases_used: list[str] = []
         self.aborts: list[str] = []
+        # Case id -> where it was anchored and when it was given up (`retry_barred`).
+        self.given_up: dict[str, tuple[Point, float]] = {}
         self.now = 0.0
         # What the executor asked of the body this tick (None: not executing).
         self.executed: MotorCommand | None = None
@@ -132,6 +143,7 @@ class Coordination:
         self.reuse = None
         self.cases_used = []
         self.aborts = []
+        self.given_up = {}
         self.state, self.state_since = "INITIAL", now
 
     def woke(self, stopped_at: float, now: float) -> None:
@@ -177,6 +189,8 @@ class Coordination:
         if election.adopt(message.fence, None, self.now):
             self.drop_case()  # a newer epoch we missed the start of: follow it, out of its case
         if isinstance(message, Abort | EpochEnded):
+            if isinstance(message, Abort) and not message.reason.endswith(LEFT_THE_TEAM):
+                self._note_given_up()
             # Before its case too: a tombstone, so that the case, arriving late, is ignored.
             self.drop_case()
             election.end()
@@ -236,26 +250,26 @@ class Coordination:
             return
         now = view.time
         if now - self.state_since > STATE_TIMEOUT[self.state]:
-            self.abort(f"timeout in {self.state}")
+            self.abort(f"timeout in {self.state}", unfit=True)
             return
         # A robot that finished its sequence is not needed any more.
         gone = sorted(set(reuse.roles) - reuse.done - {self.name} - present)
         if gone:
-            self.abort(f"{gone[0]} left the team")
+            self.abort(f"{gone[0]} {LEFT_THE_TEAM}")
             return
         if reuse.coordinator not in present:
-            self.abort(f"coordinator {reuse.coordinator} left the team")
+            self.abort(f"coordinator {reuse.coordinator} {LEFT_THE_TEAM}")
             return
         executor = reuse.executor
         if executor is not None and executor.timed_out(now):
-            self.abort(f"timeout in {executor.current}")
+            self.abort(f"timeout in {executor.current}", unfit=True)
             return
         played = reuse.ball_played or held
         if self.state in ("ADAPT", "WAIT_AT_POS") and not played and reuse.play is not None:
             drift = math.dist(skills.ball_rest(view), reuse.anchor)
             spread = math.hypot(ball_sigma, reuse.anchor_sigma)
             if drift > BALL_DRIFT + DRIFT_SIGMAS * spread:
-                self.abort(f"ball {drift:.0f} mm from the case's")
+                self.abort(f"ball {drift:.0f} mm from the case's", unfit=True)
 
     def position(self, view: View, pose_sigma: float) -> None:
         """In ADAPT: report the adapted position reached (the getter, or everyone when
@@ -291,7 +305,7 @@ class Coordination:
             reuse.passed = PassNote(receiver, target)
             self.send(PassMade, passer=self.name, receiver=receiver, target=target)
         if outcome.abort is not None:
-            self.abort(outcome.abort)
+            self.abort(outcome.abort, unfit=True)
             self.executed = outcome.command
         elif reuse.executor.done:
             reuse.done.add(self.name)
@@ -328,7 +342,25 @@ class Coordination:
 
     # --- helpers ----------------------------------------------------------------------
 
-    def abort(self, reason: str) -> None:
+    def retry_barred(self, case_id: str, ball: Point) -> bool:
+        """Whether `case_id` was given up too lately, and too near `ball`, to be retrieved."""
+        noted = self.given_up.get(case_id)
+        if noted is None:
+            return False
+        anchor, when = noted
+        return self.now - when < RETRY_AFTER and math.dist(anchor, ball) < RETRY_DISTANCE
+
+    def _note_given_up(self) -> None:
+        reuse = self.reuse
+        if reuse is not None:
+            self.given_up[reuse.case.id] = (reuse.anchor, self.now)
+
+    def abort(self, reason: str, *, unfit: bool = False) -> None:
+        """Give the case up and tell the team; `unfit`: it no longer fits the game (a
+        timeout, the ball gone, an action that cannot be done), so it is not retried from
+        here at once (`retry_barred`)."""
+        if unfit:
+            self._note_given_up()
         self.aborts.append(reason)
         if self.election.fence != NO_EPOCH:
             self.send(Abort, robot=self.name, reason=reason)

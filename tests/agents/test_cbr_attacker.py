@@ -360,3 +360,55 @@ def test_the_coordinator_passes_over_a_shot_that_a_body_shuts(
     team.begin({"attack-1": (1300.0, 600.0, 0.0), "attack-2": (0.0, -1500.0, 0.0)},
                (1500.0, 600.0), opponents=opponents)  # fmt: skip
     assert [m.case_id for m in team.sent(CaseAssigned)] == [case_id]
+
+
+def _give_up_the_pass_in_adapt(team: Team) -> tuple[dict[str, tuple[float, float, float]], int]:
+    """The pass case, its robots kept from their spots until ADAPT times out; the poses and
+    the tick of the abort."""
+    far = {"attack-1": (-900.0, 0.0, 0.0), "attack-2": RECEIVER_SPOT}
+    team.begin(far, (0.0, 0.0), opponents=[DEFENDER])
+    assert [m.case_id for m in team.sent(CaseAssigned)] == ["pass"]
+    while not team.sent(Abort):
+        team.step(far, (0.0, 0.0), opponents=[DEFENDER])
+    assert team.sent(Abort)[0].reason == "timeout in ADAPT"
+    return far, team.tick
+
+
+def test_a_case_given_up_is_not_retrieved_again_from_the_same_place_at_once() -> None:
+    # The robots never reach their spots: each case times out in ADAPT. Without the bar the
+    # team would adapt to the same pass for ever; with it, the mirrored pass comes between,
+    # and the first may come again once RETRY_AFTER has passed.
+    team = Team.of()
+    far, _ = _give_up_the_pass_in_adapt(team)
+    while len(team.sent(Abort)) < 2:
+        team.step(far, (0.0, 0.0), opponents=[DEFENDER])
+    team.step(far, (0.0, 0.0), opponents=[DEFENDER])
+    assert [m.case_id for m in team.sent(CaseAssigned)] == ["pass", "pass~y", "pass"]
+
+
+def test_a_case_given_up_may_come_again_once_the_ball_has_moved() -> None:
+    team = Team.of()
+    _give_up_the_pass_in_adapt(team)
+    # Everything 40 cm up the side: the same game, another place.
+    moved = {"attack-1": (-900.0, 400.0, 0.0), "attack-2": (300.0, 1300.0, 0.0)}
+    team.step(moved, (0.0, 400.0), opponents=[(500.0, 400.0)])
+    assert [m.case_id for m in team.sent(CaseAssigned)] == ["pass", "pass"]
+
+
+@pytest.mark.parametrize(
+    ("reason", "barred"),
+    [("attack-2 left the team", False), ("timeout in ADAPT", True)],
+    ids=["a-robot-left", "the-case-did-not-fit"],
+)
+def test_a_teammates_abort_bars_the_case_unless_a_robot_left_the_team(
+    reason: str, barred: bool
+) -> None:
+    team = Team.of()
+    far = {"attack-1": (-900.0, 0.0, 0.0), "attack-2": RECEIVER_SPOT}
+    team.begin(far, (0.0, 0.0), opponents=[DEFENDER])
+    a = team.brains["attack-1"]
+    (case,) = team.sent(CaseAssigned)
+    a.on_message(Abort(sender="attack-2", time=case.time, epoch=case.epoch,
+                       selector=case.selector, robot="attack-2", reason=reason))  # fmt: skip
+    assert a.reuse is None
+    assert a.protocol.retry_barred("pass", (0.0, 0.0)) is barred
