@@ -10,7 +10,8 @@ a run from hanging.
 
 Defender ball possession counts the times the defender touched or kicked the ball, by one
 of two rules, both always counted: "window" — contacts less than `window` seconds apart
-are one possession (a robot pushing a ball touches it many times); "turnover" — one
+are one possession (a robot pushing a ball touches it many times; one holding it touches it
+all along, so the kick that ends a hold is the grab's possession); "turnover" — one
 possession each time the defender touches the ball after an attacker last played it (grabbed
 or kicked it), or first: bumps between the two while nobody plays the ball are one. A touch
 of a ball that an attacker holds is no possession under either rule; taking it is.
@@ -97,7 +98,7 @@ class TrialJudge:
             # A touch of a ball an attacker holds is no possession; taking it (grab) is.
             free = self.holder in (None, DEFENDER) or event.kind == "grab"
             if robot == DEFENDER and free:
-                self._count_defender(event.time)
+                self._count_defender(event.time, holding=self.holder == DEFENDER)
             elif robot != DEFENDER and robot != GOALIE and event.kind in ("kick", "grab"):
                 self.defender_had_it = False
         if event.kind == "grab":
@@ -116,9 +117,11 @@ class TrialJudge:
             return "unfinished"
         return None
 
-    def _count_defender(self, now: float) -> None:
+    def _count_defender(self, now: float, *, holding: bool) -> None:
+        """A defender contact at `now`; `holding`: it ends (or comes during) the defender's
+        hold of the ball, which is one contact from the grab on, however long it lasts."""
         last = self._last_defender_touch
-        if last is None or now - last > self.window:
+        if not holding and (last is None or now - last > self.window):
             self.by_window += 1
         self._last_defender_touch = now
         if not self.defender_had_it:

@@ -89,6 +89,19 @@ def test_defender_possession_counts_contacts_a_second_apart() -> None:
     assert judge.defender_possession == 3
 
 
+@pytest.mark.parametrize("held", [0.5, 2.5], ids=["a-short-hold", "a-hold-past-the-window"])
+def test_a_grab_and_the_kick_that_ends_its_hold_are_one_possession(held: float) -> None:
+    judge = TrialJudge()
+    for e in [
+        event("grab", 1.0, "defend-1"),
+        event("kick", 1.0 + held, "defend-1"),  # the ball touched all along, then cleared
+        event("touch", 2.0 + held, "defend-1"),  # it caught up with its own clearance
+        event("touch", 6.0, "defend-1"),  # a new possession
+    ]:
+        judge.observe(e)
+    assert judge.possession_counts == {"window": 2, "turnover": 1}
+
+
 def test_touching_a_ball_an_attacker_holds_is_not_possession() -> None:
     judge = TrialJudge()
     for e in [
