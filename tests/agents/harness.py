@@ -70,6 +70,20 @@ actions = [["get_ball"], ["kick", "forward"]]
 """
 
 
+# A shot from within a kick of the goal (the executor aims it where the goalie leaves the
+# goal open).
+SHOT_CASE = """
+[[case]]
+id = "shoot"
+defending_goal = "yellow"
+ball = [1500, 0]
+ball_scope = [500, 800]
+[[case.role]]
+offset = [-200, 0]
+actions = [["get_ball"], ["kick", "forward"]]
+"""
+
+
 def case_base(text: str = PASS_CASE) -> CaseBase:
     return CaseBase.from_authored(cases_from_text(text, "test.toml"))
 

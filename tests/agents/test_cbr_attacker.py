@@ -19,7 +19,7 @@ from bus.messages import (
     RoleAssignment,
     SequenceDone,
 )
-from tests.agents.harness import Team, case_base
+from tests.agents.harness import SHOT_CASE, Team, case_base
 
 DEFENDER = (500.0, 0.0)
 GETTER_SPOT = (-200.0, 0.0, 0.0)
@@ -325,16 +325,9 @@ def test_an_epoch_first_seen_in_a_belief_takes_its_coordinator_from_the_belief()
     assert fresh.reuse is not None and fresh.state == "ADAPT"
 
 
-SHOT_OR_ASIDE = """
-[[case]]
-id = "shoot"
-defending_goal = "yellow"
-ball = [1500, 0]
-ball_scope = [500, 800]
-[[case.role]]
-offset = [-200, 0]
-actions = [["get_ball"], ["kick", "forward"]]
-
+SHOT_OR_ASIDE = (
+    SHOT_CASE
+    + """
 [[case]]
 id = "aside"
 defending_goal = "yellow"
@@ -344,6 +337,7 @@ ball_scope = [500, 800]
 offset = [-300, 0]
 actions = [["get_ball"], ["kick", "left"]]
 """
+)
 
 
 @pytest.mark.parametrize(

@@ -9,7 +9,7 @@ import pytest
 from agents.executor import Play, SequenceExecutor, _blocked, shot_shut
 from agents.skills import HoldClock, Point, View
 from field_sim.geometry import HOLD_DISTANCE, kick_segment
-from tests.agents.harness import case_base, percept
+from tests.agents.harness import SHOT_CASE, case_base, percept
 
 LANE = kick_segment("pass", (0.0, 0.0), 0.0, 1500.0)
 # The lane's half width 700 mm along it (the paper's Fig. 7 radius ρ(u)).
@@ -94,16 +94,6 @@ def test_the_league_limit_counts_from_the_grab_not_from_the_case_now_played(
     assert executor.step(later, {}, []).command.action == action
 
 
-SHOT_CASE = """
-[[case]]
-id = "shoot"
-defending_goal = "yellow"
-ball = [1500, 0]
-ball_scope = [500, 800]
-[[case.role]]
-offset = [-200, 0]
-actions = [["get_ball"], ["kick", "forward"]]
-"""
 SHOT_BALL = (1500.0, 600.0)
 GOALIE = (2530.0, 0.0)
 
