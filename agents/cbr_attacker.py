@@ -96,7 +96,7 @@ class CBRAttacker:
         # One clock of the ball held, whatever plays it: a case, the next one, the default.
         self.held = skills.HoldClock()
         self.protocol = Coordination(name, case_base, defending, positioning, self.held)
-        self.default = ReactivePlayer(defending, self.held)
+        self.default = ReactivePlayer(defending, self.held, name)
         self.ball_filter = BallFilter(carpet)
         self.pose_filter = PoseFilter()
         self.opponent_filter = OpponentFilter()

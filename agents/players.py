@@ -22,7 +22,7 @@ class ReactiveAttacker:
         self.name = name
         self.team: Team = "attack"
         self.carpet = carpet
-        self.player = ReactivePlayer(defending)
+        self.player = ReactivePlayer(defending, name=name)
         self.mates = TeamView(name)
         self._percept: Percept | None = None
         self._trial: int | None = None

@@ -44,7 +44,9 @@ DODGE_TIME = 2.0
 HOLD_PATIENCE = 2.0
 # Nobody has the ball: the robot farther from it by this much leaves it to its teammate and
 # waits behind and beside the ball (the team's implicit coordination, §6: no two robots
-# "fighting" for the ball at the same time).
+# "fighting" for the ball at the same time). Of two robots about as near (within the margin)
+# the one whose name comes first goes: both would go, and walking to the same spot behind the
+# ball they pushed each other there for good.
 YIELD_MARGIN = 150.0
 SUPPORT_BEHIND = 500.0
 SUPPORT_ASIDE = 700.0
@@ -72,9 +74,13 @@ class Mate:
 
 
 class ReactivePlayer:
-    def __init__(self, defending: Goal = "yellow", held: skills.HoldClock | None = None) -> None:
-        """`held`: the robot's hold clock, when a brain plays this beside other plans."""
+    def __init__(
+        self, defending: Goal = "yellow", held: skills.HoldClock | None = None, name: str = ""
+    ) -> None:
+        """`held`: the robot's hold clock, when a brain plays this beside other plans;
+        `name`: the robot's, which settles which of two robots about as near the ball goes."""
         self.defending = defending
+        self.name = name
         self.backups = 0
         self._backing = False
         self._dodge: _Dodge | None = None
@@ -113,12 +119,23 @@ class ReactivePlayer:
                 self.backups += 1
             return self._back_up(view, holder)
         self._backing = False
-        mine = view.distance_to(view.ball)
-        if any(math.dist(m.position, view.ball) + YIELD_MARGIN < mine for m in mates):
+        if self._leaves_the_ball(view, mates):
             return self._support(view)
         return skills.get_ball(
             view, skills.heading_to(view.ball, skills.goal_centre(self.defending))
         )
+
+    def _leaves_the_ball(self, view: View, mates: Sequence[Mate]) -> bool:
+        """Whether a teammate goes for the free ball instead: one nearer by YIELD_MARGIN, or
+        one about as near whose name comes first."""
+        mine = view.distance_to(view.ball)
+        for mate in mates:
+            theirs = math.dist(mate.position, view.ball)
+            if theirs + YIELD_MARGIN < mine:
+                return True
+            if abs(theirs - mine) <= YIELD_MARGIN and mate.name < self.name:
+                return True
+        return False
 
     def _support(self, view: View, busy: Sequence[Mate] = ()) -> MotorCommand:
         """Stand off the ball, behind it and to the side nearer the field's middle (where

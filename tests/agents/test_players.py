@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import pytest
 
+from agents import skills
 from agents.opponents import (
     RegionKeeper,
     defender,
@@ -358,3 +359,23 @@ def test_the_defender_turns_past_an_attackers_body_before_clearing(
         assert (command.action, command.omega > 0.0) == ("walk", True)
     else:
         assert (command.action, command.kick) == ("kick", "forward")
+
+
+@pytest.mark.parametrize(
+    ("me", "mate", "mate_distance", "goes"),
+    [
+        ("attack-1", "attack-2", 800.0, False),  # the teammate is nearer by the margin
+        ("attack-1", "attack-2", 950.0, True),  # about as near: the first name goes
+        ("attack-2", "attack-1", 1050.0, False),  # about as near: the first name goes
+        ("attack-2", "attack-1", 1200.0, True),  # this robot is nearer by the margin
+    ],
+    ids=["mate-nearer", "as-near-mine-first", "as-near-mates-first", "me-nearer"],
+)
+def test_of_two_robots_about_as_near_a_free_ball_one_goes_for_it(
+    me: str, mate: str, mate_distance: float, goes: bool
+) -> None:
+    """Within YIELD_MARGIN of each other both would go for the ball and fight for it."""
+    seen = View.of(percept(me, (-1000.0, 0.0, 0.0), (0.0, 0.0), tick=3))
+    command = ReactivePlayer(name=me).act(seen, [Mate(mate, (0.0, -mate_distance), False)], [])
+    towards = skills.heading_to(seen.ball, skills.goal_centre("yellow"))
+    assert (command == skills.get_ball(seen, towards)) is goes
