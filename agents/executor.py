@@ -191,9 +191,10 @@ class SequenceExecutor:
         kind = str(action.args[0])
         direction, shot = self._kick_direction(view, self.index, opponents)
         if shot:
-            # The kick skill aims a shot past the goalie, so the goalie is not in its way; a
-            # field player's body across its first stretch is, as any opponent on a kick's
-            # path is (the paper's free path, §4.3.1). Retrieval judges the same (`shot_shut`).
+            # The kick skill aims a shot past the goalie, so the goalie on its line is not in
+            # its way; a body within 40 cm across its first stretch is (anyone's, the goalie's
+            # too), as any opponent on a kick's path is (the paper's free path, §4.3.1).
+            # Retrieval judges the same (`shot_shut`).
             if _body_across_shot(view.ball, direction, opponents, view.opponent_sigma):
                 return Outcome(skills.stand(view), abort=f"opponent on the path of {action}")
         elif _blocked(kick_segment(kind, view.ball, direction), opponents, view) is not None:
