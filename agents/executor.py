@@ -195,7 +195,8 @@ class SequenceExecutor:
             # its way; a body within 40 cm across its first stretch is (anyone's, the goalie's
             # too), as any opponent on a kick's path is (the paper's free path, §4.3.1).
             # Retrieval judges the same (`shot_shut`).
-            if _body_across_shot(view.ball, direction, opponents, view.opponent_sigma):
+            slack = SHOT_DOUBT * view.opponent_sigma
+            if skills.body_in_the_way(view.ball, direction, opponents, slack):
                 return Outcome(skills.stand(view), abort=f"opponent on the path of {action}")
         elif _blocked(kick_segment(kind, view.ball, direction), opponents, view) is not None:
             return Outcome(skills.stand(view), abort=f"opponent on the path of {action}")
@@ -423,19 +424,7 @@ def shot_shut(
     if not (_at_goal(ball, direction, defending) or _designed_shot(case, segment, defending)):
         return False
     aim = skills.heading_to(ball, skills.shot_target(ball, opponents, defending))
-    return _body_across_shot(ball, aim, opponents, sigma)
-
-
-def _body_across_shot(
-    ball: Point, direction: float, opponents: Sequence[Point], sigma: float
-) -> bool:
-    """Whether an opponent near the ball stands across the first stretch of a shot from
-    `ball` along `direction`, beyond SHOT_DOUBT times the doubt `sigma` of its estimate."""
-    slack = SHOT_DOUBT * sigma
-    return any(
-        math.dist(o, ball) <= skills.NEAR_BALL and skills.body_across(ball, direction, o, slack)
-        for o in opponents
-    )
+    return skills.body_in_the_way(ball, aim, opponents, SHOT_DOUBT * sigma)
 
 
 def _blocked(segment: Segment, opponents: Sequence[Point], view: View) -> Point | None:

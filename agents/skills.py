@@ -222,6 +222,16 @@ def body_across(start: Point, heading: float, body: Point, slack: float = 0.0) -
     return 0.0 < along < BLOCK_LENGTH and side < BODY_HALF_WIDTH + BALL_RADIUS
 
 
+def body_in_the_way(
+    ball: Point, heading: float, opponents: Sequence[Point], slack: float = 0.0
+) -> bool:
+    """Whether an opponent within NEAR_BALL of the ball stands across the first stretch of a
+    kick from `ball` along `heading` (`body_across`, with its `slack`)."""
+    return any(
+        math.dist(o, ball) <= NEAR_BALL and body_across(ball, heading, o, slack) for o in opponents
+    )
+
+
 def heading_past(
     ball: Point, heading: float, opponents: Sequence[Point], facing_now: float
 ) -> float | None:
@@ -238,7 +248,7 @@ def heading_past(
         )
         for turn in turns:
             candidate = heading + turn
-            if any(body_across(ball, candidate, o) for o in near):
+            if body_in_the_way(ball, candidate, near):
                 continue
             if step == 0 or stays_in(ball, candidate, roll):
                 return candidate
