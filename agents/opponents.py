@@ -55,7 +55,7 @@ CLEARING_ANGLE: Final[dict[Clearing, float]] = {
     "wide": math.pi / 4,
     "side_line": math.pi / 2,
 }
-# A clearance out of the region ("zone") rolls this much past the region's edge.
+# A clearance out of the half ("half") or the region ("zone") rolls this much past its edge.
 CLEAR_MARGIN: Final = 300.0
 
 
@@ -194,23 +194,35 @@ class RegionKeeper:
 
     def clearance(self, ball: Point, direction: float) -> float | None:
         """How far a clearance from `ball` along `direction` rolls: None for the kick
-        table's forward kick; with "zone", far enough to leave the region's area by
-        CLEAR_MARGIN (out of its half, or over a side line), at least a forward kick and at
-        most the longest pass."""
+        table's forward kick. With "half", far enough to cross the region's edge towards
+        the attackers' end by CLEAR_MARGIN (out of its half: §6.3.1's "clear the ball from
+        its defending zone (the half side of the field it defends)"), but the forward kick
+        where the side line comes first (a longer kick would only put the ball out); with
+        "zone", past whichever edge of the region comes first, a side line too. At least a
+        forward kick and at most the longest pass."""
         if self.clear_length == "forward":
             return None
         area = self.region.area
         ux, uy = math.cos(direction), math.sin(direction)
-        exits = []
+        across = math.inf
         if ux > 1e-9:
-            exits.append((area.x_max - ball[0]) / ux)
+            across = (area.x_max - ball[0]) / ux
         elif ux < -1e-9:
-            exits.append((area.x_min - ball[0]) / ux)
+            across = (area.x_min - ball[0]) / ux
+        side = math.inf
         if uy > 1e-9:
-            exits.append((area.y_max - ball[1]) / uy)
+            side = (area.y_max - ball[1]) / uy
         elif uy < -1e-9:
-            exits.append((area.y_min - ball[1]) / uy)
-        out = max(0.0, min(exits)) + CLEAR_MARGIN if exits else 0.0
+            side = (area.y_min - ball[1]) / uy
+        if self.clear_length == "half":
+            if side < across:
+                return None
+            edge = across
+        else:
+            edge = min(across, side)
+        if math.isinf(edge):
+            return None
+        out = max(0.0, edge) + CLEAR_MARGIN
         return min(max(out, KICKS["forward"].distance), PASS_MAX_DISTANCE)
 
     def engages(self, view: View) -> bool:

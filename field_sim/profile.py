@@ -38,7 +38,7 @@ DEFAULT: Final = "paper"
 Stance = Literal["front_edge", "goal_line"]
 DefenderStance = Literal["nearest", "goal_side"]
 Clearing = Literal["upfield", "wide", "side_line"]
-ClearLength = Literal["forward", "zone"]
+ClearLength = Literal["forward", "half", "zone"]
 PressedClearing = Literal["same", "upfield", "wide", "side_line"]
 PossessionRule = Literal["window", "turnover"]
 STANCES: Final[tuple[str, ...]] = get_args(Stance)
@@ -98,9 +98,12 @@ class DefenderRules:
     waits on the region's boundary: at the point "nearest" the ball, or "goal_side", where
     the ball's line to its goal crosses it. It clears "upfield" straight towards the far
     end, "side_line" square to the nearer side line, "wide" `wide_angle` degrees from
-    upfield towards it; `clear_length` "forward" with the kick table's forward kick, "zone"
-    with a kick as long as it takes to put the ball out of its region (§6.3.1: it clears
-    the ball "from its defending zone"), at most the longest pass. With an attacker within
+    upfield towards it; `clear_length` "forward" with the kick table's forward kick, "half"
+    with a kick as long as it takes to put the ball out of its half (§6.3.1: it clears the
+    ball "from its defending zone (the half side of the field it defends)") and the forward
+    kick where the side line comes first, "zone" with one as long as it takes to put the
+    ball out of its region by whichever edge comes first (over a side line too); at most the
+    longest pass. With an attacker within
     `press_distance` of the ball it clears `pressed` instead ("same": no differently).
     `reaction` as the goalie's.
     """

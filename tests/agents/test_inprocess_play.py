@@ -36,7 +36,7 @@ from launcher.inprocess import (
     make_brains,
     play_trial,
 )
-from referee.rules import OUTCOMES
+from referee.rules import OUTCOMES, SAFETY_LIMIT
 from tests.agents.harness import case_base
 
 PASS_ONLY = """
@@ -96,8 +96,9 @@ def test_a_two_robot_pass_case_is_played_end_to_end_and_the_team_elects_again() 
 @pytest.mark.parametrize("approach", ["cbr", "reactive"])
 def test_a_trial_plays_to_an_outcome(approach: str) -> None:
     result = play_trial(load_scenario("3"), approach, seed=11)
-    assert result.outcome in OUTCOMES
-    assert 0.0 < result.duration <= 60.0
+    # One of the paper's ends (goal, close, block, out), well before the safety net.
+    assert result.outcome in OUTCOMES and result.outcome != "unfinished"
+    assert 0.0 < result.duration < SAFETY_LIMIT
     assert set(result.backups) == {"attack-1", "attack-2"}
     if approach == "reactive":
         assert result.single_cases == result.multiple_cases == 0

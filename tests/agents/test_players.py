@@ -304,13 +304,13 @@ def test_the_defender_clears_by_its_policy(
 @pytest.mark.parametrize(
     ("changes", "attacker", "heading", "kick", "distance"),
     [
-        ({}, (900.0, 900.0), 0.75 * math.pi, "forward", None),
-        ({"clear_length": "zone"}, (900.0, 900.0), 0.75 * math.pi, "pass",
+        ({}, (900.0, 900.0), 0.75 * math.pi, "pass", 1500.0 * math.sqrt(2.0) + 300.0),
+        ({"clear_length": "forward"}, (900.0, 900.0), 0.75 * math.pi, "forward", None),
+        ({"pressed": "side_line"}, (900.0, 900.0), 0.75 * math.pi, "pass",
          1500.0 * math.sqrt(2.0) + 300.0),
-        ({"pressed": "side_line"}, (900.0, 900.0), 0.75 * math.pi, "forward", None),
         ({"pressed": "side_line"}, (1300.0, 200.0), 0.5 * math.pi, "forward", None),
     ],
-    ids=["wide", "out-of-its-zone", "pressed-but-far", "pressed"],
+    ids=["out-of-its-half", "a-forward-kick", "pressed-but-far", "pressed"],
 )  # fmt: skip
 def test_the_defender_clears_by_its_profile(
     changes: dict[str, object],
@@ -319,9 +319,10 @@ def test_the_defender_clears_by_its_profile(
     kick: str,
     distance: float | None,
 ) -> None:
-    # The ball held at (1500, 0): "wide" clears 45 degrees off upfield, towards +y; "zone"
-    # far enough to leave its half by 300 mm; "pressed" square to the side line with an
-    # attacker within 400 mm of the ball.
+    # The ball held at (1500, 0): "wide" clears 45 degrees off upfield, towards +y; "half"
+    # (the paper profile's) far enough to leave its half by 300 mm; "pressed" square to the
+    # side line with an attacker within 400 mm of the ball (the side line comes first: the
+    # forward kick).
     rules = replace(default_profile().defender, **changes)  # type: ignore[arg-type]
     keeper = Keeper("defend-1", "defender", profile=replace(default_profile(), defender=rules))
     pose = (1500.0 - geometry.HOLD_DISTANCE * math.cos(heading),
@@ -334,6 +335,39 @@ def test_the_defender_clears_by_its_profile(
         assert command.kick_distance is None
     else:
         assert command.kick_distance == pytest.approx(distance)
+
+
+@pytest.mark.parametrize(
+    ("ball", "direction", "length"),
+    [
+        ((1500.0, 0.0), 0.75 * math.pi, 1500.0 * math.sqrt(2.0) + 300.0),
+        ((2000.0, 0.0), math.pi, 2300.0),
+        ((300.0, 0.0), 0.75 * math.pi, 1800.0),
+        ((2500.0, 0.0), math.pi - 0.5, 3000.0),
+        ((1500.0, 1000.0), 0.75 * math.pi, None),
+    ],
+    ids=["wide", "upfield", "at-least-a-forward-kick", "at-most-the-longest-pass",
+         "side-line-first"],
+)  # fmt: skip
+def test_a_half_clearance_rolls_out_of_the_defenders_half(
+    ball: tuple[float, float], direction: float, length: float | None
+) -> None:
+    # The cyan defender's half is x 0..2700; it clears towards -x. Past the half-way line
+    # by 300 mm, between a forward kick (1800) and the longest pass (3000); a clearance that
+    # would cross the side line first is the kick table's forward kick (None).
+    rules = replace(default_profile().defender, clear_length="half")
+    got = defender("cyan", rules).clearance(ball, direction)
+    assert got == (None if length is None else pytest.approx(length))
+
+
+def test_a_zone_clearance_rolls_over_whichever_edge_comes_first() -> None:
+    # From (1500, 1000) at 135 degrees the side line (y 1800) comes after 1131 mm: 300 mm
+    # past it, but at least a forward kick.
+    rules = replace(default_profile().defender, clear_length="zone")
+    assert defender("cyan", rules).clearance((1500.0, 1000.0), 0.75 * math.pi) == 1800.0
+    assert defender("cyan", rules).clearance((1500.0, 0.0), 0.75 * math.pi) == pytest.approx(
+        1500.0 * math.sqrt(2.0) + 300.0
+    )
 
 
 @pytest.mark.parametrize(
@@ -358,7 +392,9 @@ def test_the_defender_turns_past_an_attackers_body_before_clearing(
     if turns:
         assert (command.action, command.omega > 0.0) == ("walk", True)
     else:
-        assert (command.action, command.kick) == ("kick", "forward")
+        # Out of its half by 300 mm: the pass kick's adjustable strength.
+        assert (command.action, command.kick) == ("kick", "pass")
+        assert command.kick_distance == pytest.approx(1500.0 * math.sqrt(2.0) + 300.0)
 
 
 @pytest.mark.parametrize(

@@ -121,7 +121,7 @@ def replaced(old: str, new: str) -> str:
         (replaced('stance = "goal_line"', 'stance = "diving"'), "field 'goalie.stance' must be one of front_edge, goal_line, got 'diving'"),
         (replaced('clear = "wide"', 'clear = "anywhere"'), "field 'defender.clear' must be one of upfield, wide, side_line, got 'anywhere'"),
         (replaced('stance = "nearest"', 'stance = 1'), "field 'defender.stance' must be one of nearest, goal_side, got 1"),
-        (replaced('clear_length = "forward"', 'clear_length = "long"'), "field 'defender.clear_length' must be one of forward, zone, got 'long'"),
+        (replaced('clear_length = "half"', 'clear_length = "long"'), "field 'defender.clear_length' must be one of forward, half, zone, got 'long'"),
         (replaced('pressed = "same"', 'pressed = "out"'), "field 'defender.pressed' must be one of same, upfield, wide, side_line, got 'out'"),
         (replaced("press_distance = 400.0", "press_distance = -1.0"), "field 'defender.press_distance' must be between 0 and 10000, got -1"),
         (replaced("steal = 0.3", "steal = 1.5"), "field 'grab.steal' must be between 0 and 1, got 1.5"),
@@ -179,11 +179,12 @@ def test_angles_are_degrees_in_the_file_and_radians_inside(tmp_path: Path) -> No
     assert load_profile(str(path)).kick("forward").angle_sd == pytest.approx(math.radians(6.0))
 
 
-def test_the_clearing_options_at_their_neutral_values_keep_the_papers_digest() -> None:
+def test_the_clearing_options_at_their_neutral_values_keep_the_old_digest() -> None:
     # Runs recorded before the defender's clear_length and pressed options existed played
-    # "forward" and "same": they may go on under today's `paper`.
+    # "forward" and "same": they may go on under `clear-forward`, `paper` before "half".
     paper = default_profile()
-    assert "clear_length" not in paper.values()["defender"]
+    forward = replace(paper, defender=replace(paper.defender, clear_length="forward"))
+    assert "clear_length" not in forward.values()["defender"]
     assert "pressed" not in paper.values()["defender"]
-    zone = replace(paper, defender=replace(paper.defender, clear_length="zone"))
-    assert zone.values()["defender"]["clear_length"] == "zone" and zone.digest != paper.digest
+    assert paper.values()["defender"]["clear_length"] == "half"
+    assert forward.digest != paper.digest

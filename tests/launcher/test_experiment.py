@@ -104,8 +104,9 @@ def test_a_bad_profile_is_one_line_and_exit_2(tmp_path: Path) -> None:
     assert done.returncode == 2
     assert done.stderr.splitlines() == [
         "cbrsoccer experiment: nope: no such profile file (the packaged profiles are "
-        "clear-side-line, clear-upfield, clear-zone, eager-defender, firm-grip, front-edge, "
-        "instant-keepers, paper, pressed-side-line, slow-ball, tight-kicks, turnover)"
+        "clear-forward, clear-side-line, clear-upfield, clear-zone, eager-defender, firm-grip, "
+        "front-edge, instant-keepers, paper, pressed-side-line, slow-ball, tight-kicks, "
+        "turnover)"
     ]
     assert not db.exists()
 
