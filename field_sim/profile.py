@@ -103,8 +103,8 @@ class DefenderRules:
     ball "from its defending zone (the half side of the field it defends)") and the forward
     kick where the side line comes first, "zone" with one as long as it takes to put the
     ball out of its region by whichever edge comes first (over a side line too); at most the
-    longest pass. With an attacker within
-    `press_distance` of the ball it clears `pressed` instead ("same": no differently).
+    longest pass. With an attacker within `press_distance` of the ball it clears `pressed`
+    instead ("same": no differently).
     `reaction` as the goalie's.
     """
 
