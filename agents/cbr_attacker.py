@@ -24,6 +24,7 @@ from agents.brain import Tick, belief_of
 from agents.election import (
     ELECTION_ROUND,
     RETRIEVAL_WINDOW,
+    TAKEOVER_SILENCE,
     AloneAbove,
     Election,
 )
@@ -252,7 +253,8 @@ class CBRAttacker:
         beliefs = self.mates.teammates(now)
         self._fall_back_if_alone_above(beliefs, now)
         held = any(b.has_ball for b in beliefs)
-        protocol.check(view, self._ball_sigma, present, held)
+        lately = self.mates.lately(now, TAKEOVER_SILENCE)
+        protocol.check(view, self._ball_sigma, present, held, lately)
         # What teammates missed of what we sent before this tick (nothing of an epoch just
         # aborted: a case re-sent in the tick of its abort is a coordinator acting), then
         # this tick.

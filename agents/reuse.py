@@ -242,9 +242,17 @@ class Coordination:
 
     # --- the FSM ----------------------------------------------------------------------
 
-    def check(self, view: View, ball_sigma: float, present: set[str], held: bool) -> None:
+    def check(
+        self,
+        view: View,
+        ball_sigma: float,
+        present: set[str],
+        held: bool,
+        lately: set[str] | frozenset[str] = frozenset(),
+    ) -> None:
         """Abort when the case stops fitting: a timeout, a robot of the case gone, the ball
-        moved (`held`: a teammate has the ball, so it is in play)."""
+        moved (`held`: a teammate has the ball, so it is in play). `lately`: teammates whose
+        token is up and who spoke within TAKEOVER_SILENCE (`TeamView.lately`)."""
         reuse = self.reuse
         if self.state == "INITIAL" or reuse is None:
             return
@@ -257,7 +265,7 @@ class Coordination:
         if gone:
             self.abort(f"{gone[0]} {LEFT_THE_TEAM}")
             return
-        if reuse.coordinator not in present:
+        if reuse.coordinator not in present and not self._plays_on(reuse, lately):
             self.abort(f"coordinator {reuse.coordinator} {LEFT_THE_TEAM}")
             return
         executor = reuse.executor
@@ -270,6 +278,21 @@ class Coordination:
             spread = math.hypot(ball_sigma, reuse.anchor_sigma)
             if drift > BALL_DRIFT + DRIFT_SIGMAS * spread:
                 self.abort(f"ball {drift:.0f} mm from the case's", unfit=True)
+
+    def _plays_on(self, reuse: Reuse, lately: set[str] | frozenset[str]) -> bool:
+        """Whether this robot plays its part out though the coordinator fell silent: it is
+        in EXECUTE, the coordinator has played its own part (or has none) and so is needed
+        only to end the epoch, and its token is still up and its silence recent (most likely
+        it is losing beliefs, not gone: `agents.selector` waits as long before electing
+        without it). A shot half taken is not thrown away for a missing "done"; once its own
+        part is over the robot gives the case up if the coordinator is still silent, and a
+        coordinator whose token dropped is replaced at once."""
+        coordinator = reuse.coordinator
+        return (
+            self.state == "EXECUTE"
+            and coordinator in lately
+            and (coordinator not in reuse.roles or coordinator in reuse.done)
+        )
 
     def position(self, view: View, pose_sigma: float) -> None:
         """In ADAPT: report the adapted position reached (the getter, or everyone when

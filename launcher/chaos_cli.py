@@ -86,10 +86,13 @@ def run(args: argparse.Namespace) -> int:
     from field_sim.errors import FieldSimError
     from field_sim.profile import load_profile
     from field_sim.scenarios import load_scenario
+    from launcher.chaos_report import BASELINE, against_baseline, write_report
 
     names = args.plans or plan_names()
     try:
         plans = [(load_plan(name), name) for name in dict.fromkeys(names)]
+        # The baseline first: every later plan's line can then say what its faults cost.
+        plans.sort(key=lambda loaded: loaded[0].name != BASELINE)
         load_scenario(args.scenario)
         args.world = load_profile(args.profile)
     except (ChaosError, FieldSimError) as error:
@@ -99,7 +102,6 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"--report {folder}: not a directory")
     approaches = ["cbr", "reactive"] if args.approach == "both" else [args.approach]
     summaries: list[PlanSummary] = []
-    from launcher.chaos_report import write_report
 
     for plan, reference in plans:
         for approach in approaches:
@@ -111,9 +113,12 @@ def run(args: argparse.Namespace) -> int:
                 write_report(folder, summaries)
                 return 130
             summaries.append(summary)
+            cost = against_baseline(summary, summaries)
             _say(
                 f"{plan.name} {approach}: {summary.verdict} — {summary.trials} trials, "
-                f"to goal {summary.to_goal_pct} %, "
+                f"to goal {summary.to_goal_pct} %"
+                + (f" ({cost.text()})" if cost is not None else "")
+                + ", "
                 + ", ".join(f"{c['name']} {c['verdict']}" for c in summary.checks)
             )
             write_report(folder, summaries)

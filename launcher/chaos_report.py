@@ -6,6 +6,11 @@ same as a table, then each plan's first violations) and `timelines/<plan>-<appro
 verdict, as in Maelstrom's result folders. When the plans make a robustness curve (the
 baseline and `drop-N` or `noise-N` plans), `robustness.png` draws to goal against message
 drop and against noise, both approaches, with their 95 % intervals.
+
+The checkers judge safety, not how much a fault costs the team: every plan beside a
+`baseline` run of the same approach, scenario and mode also shows its to goal against the
+baseline's (difference in points, two-proportion p), so a fault that costs far more than it
+should stands out even when every checker says valid.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from typing import TYPE_CHECKING, Any, Final
 
 from bus.timeline import TimelineEntry
 from referee.rules import OUTCOMES
-from referee.stats import percent, wilson_interval
+from referee.stats import p_text, percent, two_proportion_test, wilson_interval
 
 if TYPE_CHECKING:
     from chaos.checkers import CheckResult, Verdict
@@ -109,6 +114,59 @@ def summarise(
     )
 
 
+BASELINE: Final = "baseline"
+
+
+@dataclass(frozen=True)
+class AgainstBaseline:
+    """A plan's to goal against the baseline run's of the same approach, scenario, mode."""
+
+    baseline_to_goal_pct: float
+    difference: float  # percentage points, the plan's minus the baseline's
+    p_value: float  # pooled two-proportion z test, two-sided
+
+    def as_json(self) -> dict[str, float]:
+        return {
+            "baseline_to_goal_pct": self.baseline_to_goal_pct,
+            "difference": self.difference,
+            "p_value": float(f"{self.p_value:.3g}"),
+        }
+
+    def text(self) -> str:
+        return (
+            f"{self.difference:+.1f} against the baseline's {self.baseline_to_goal_pct} %, "
+            f"p {p_text(self.p_value)}"
+        )
+
+
+def against_baseline(
+    summary: PlanSummary, summaries: Sequence[PlanSummary]
+) -> AgainstBaseline | None:
+    """`summary`'s to goal against the baseline among `summaries` (None: no such baseline,
+    it is the baseline, or either has no trials)."""
+    if summary.plan == BASELINE or not summary.trials:
+        return None
+    baseline = next(
+        (
+            s
+            for s in summaries
+            if s.plan == BASELINE
+            and s.trials
+            and (s.approach, s.scenario, s.mode)
+            == (summary.approach, summary.scenario, summary.mode)
+        ),
+        None,
+    )
+    if baseline is None:
+        return None
+    test = two_proportion_test(summary.to_goal, summary.trials, baseline.to_goal, baseline.trials)
+    return AgainstBaseline(
+        baseline.to_goal_pct,
+        round(summary.to_goal_pct - baseline.to_goal_pct, 1),
+        test.p_value,
+    )
+
+
 def check_json(check: CheckResult) -> dict[str, object]:
     first = check.violations[0] if check.violations else None
     return {
@@ -157,9 +215,13 @@ def failover_figures(checks: Iterable[CheckResult]) -> dict[str, dict[str, float
 
 def write_report(folder: Path, summaries: Sequence[PlanSummary]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "report.json").write_text(
-        json.dumps([s.as_json() for s in summaries], indent=2) + "\n", encoding="utf-8"
-    )
+    rows = []
+    for summary in summaries:
+        row = summary.as_json()
+        cost = against_baseline(summary, summaries)
+        row["against_baseline"] = cost.as_json() if cost is not None else None
+        rows.append(row)
+    (folder / "report.json").write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
     (folder / "report.md").write_text("\n".join(markdown(summaries)) + "\n", encoding="utf-8")
     curves = robustness_points(
         {(s.plan, s.approach): (s.to_goal, s.trials) for s in summaries if s.trials}
@@ -247,10 +309,10 @@ def markdown(summaries: Sequence[PlanSummary]) -> list[str]:
     lines = [
         "# Chaos report",
         "",
-        "| plan | approach | mode | trials | to goal % | verdict | "
+        "| plan | approach | mode | trials | to goal % | against the baseline | verdict | "
         + " | ".join(names)
         + " | faults | failover (median / max ms) | wall s |",
-        "| --- " * (8 + len(names)) + "|",
+        "| --- " * (9 + len(names)) + "|",
     ]
     for s in summaries:
         verdicts = {str(c["name"]): str(c["verdict"]) for c in s.checks}
@@ -258,9 +320,11 @@ def markdown(summaries: Sequence[PlanSummary]) -> list[str]:
         failover = (
             ", ".join(f"{k} {v['median_ms']} / {v['max_ms']}" for k, v in s.failover.items()) or "-"
         )
+        cost = against_baseline(s, summaries)
+        versus = f"{cost.difference:+.1f} (p {p_text(cost.p_value)})" if cost else "-"
         lines.append(
             f"| {s.plan} | {s.approach} | {s.mode} | {s.trials} | {s.to_goal_pct} | "
-            f"**{s.verdict}** | "
+            f"{versus} | **{s.verdict}** | "
             + " | ".join(verdicts.get(n, "-") for n in names)
             + f" | {faults} | {failover} | {s.wall_seconds:.0f} |"
         )

@@ -9,6 +9,7 @@ from typing import Final
 
 from referee.scoreboard import OutcomeRow, RunScore
 from referee.settings import describe
+from referee.stats import p_text
 
 
 def render(scores: Sequence[RunScore], where: str) -> list[str]:
@@ -101,16 +102,11 @@ def _run_text(score: RunScore) -> list[str]:
                     _Cell(f"{sig.reactive:.{digits}f}{unit}"),
                     _Cell(f"{sig.difference:+.{digits}f}"),
                     _Cell(f"{sig.z:+.2f}"),
-                    _Cell(_p_text(sig.p_value)),
+                    _Cell(p_text(sig.p_value)),
                 ]
             )
         lines += _render(table, left=2)
     return lines
-
-
-def _p_text(p: float) -> str:
-    """A p-value as a reader wants it: three significant digits, tiny ones as < 0.0001."""
-    return "< 0.0001" if p < 1e-4 else f"{p:.3g}"
 
 
 _TABLE1_COLUMNS: Final = (

@@ -56,6 +56,11 @@ class Comparison:
     p_value: float
 
 
+def p_text(p: float) -> str:
+    """A p-value as a reader wants it: three significant digits, tiny ones as < 0.0001."""
+    return "< 0.0001" if p < 1e-4 else f"{p:.3g}"
+
+
 def two_sided_p(z: float) -> float:
     """P(|Z| >= |z|) for a standard normal Z (erfc keeps small values exact)."""
     return math.erfc(abs(z) / math.sqrt(2.0))

@@ -271,6 +271,59 @@ def test_wait_end_gives_up_when_the_coordinator_goes_quiet() -> None:
     assert b.aborts == ["attack-1 left the team"]
 
 
+def _passed_then_cut(team: Team) -> CBRAttacker:
+    """The pass of `_play_the_pass` made by attack-1, the coordinator, which is then done;
+    from there attack-1 and attack-2 hear nothing of each other (their tokens stay up)."""
+    ball = (0.0, 0.0)
+    team.begin({"attack-1": GETTER_SPOT, "attack-2": RECEIVER_SPOT}, ball, opponents=[DEFENDER])
+    poses = {"attack-1": (-200.0, 0.0, math.atan2(900.0, 300.0)), "attack-2": RECEIVER_SPOT}
+    team.step(poses, ball, opponents=[DEFENDER], holding="attack-1")
+    team.step(poses, (100.0, 300.0), opponents=[DEFENDER], ball_velocity=(300.0, 900.0))
+    b = team.brains["attack-2"]
+    assert (team.brains["attack-1"].state, b.state) == ("WAIT_END", "EXECUTE")
+    assert b.election.coordinator == "attack-1"
+    team.cut.add(frozenset(("attack-1", "attack-2")))
+    return b
+
+
+def test_a_receiver_plays_its_part_out_when_the_coordinator_done_with_its_own_goes_quiet() -> (
+    None
+):
+    """The coordinator is needed only to end the epoch once it has played its part: a
+    receiver does not throw its catch and shot away because the coordinator's beliefs stop
+    (its token up: most likely it is losing them), and gives the case up once done."""
+    team = Team.of()
+    b = _passed_then_cut(team)
+    rolling = (300.0, 900.0)
+    for tick in range(8):  # 0.8 s of silence, beyond SILENCE (0.5 s)
+        ball = (100.0 + 0.03 * tick * rolling[0], 300.0 + 0.03 * tick * rolling[1])
+        team.step({"attack-2": RECEIVER_SPOT}, ball, opponents=[DEFENDER], ball_velocity=rolling)
+    assert (b.state, b.aborts) == ("EXECUTE", [])
+    team.step({"attack-2": RECEIVER_SPOT}, (300.0, 1090.0), opponents=[DEFENDER],
+              holding="attack-2")  # fmt: skip
+    team.step({"attack-2": RECEIVER_SPOT}, (800.0, 1090.0), opponents=[DEFENDER])  # kicked
+    assert [m.robot for m in team.sent(SequenceDone)] == ["attack-1", "attack-2"]
+    team.step({"attack-2": RECEIVER_SPOT}, (900.0, 1090.0), opponents=[DEFENDER])
+    assert b.aborts == ["coordinator attack-1 left the team"]
+
+
+@pytest.mark.parametrize(
+    ("how", "ticks"),
+    [("token_dropped", 1), ("silent_beyond_takeover", 21)],
+    ids=["token-dropped", "silent-beyond-takeover"],
+)
+def test_a_receiver_gives_the_case_up_when_the_coordinator_is_gone(how: str, ticks: int) -> None:
+    """A coordinator whose token dropped is replaced at once (the failover bound), and one
+    silent for TAKEOVER_SILENCE (2 s) may be elected without: its case goes then too."""
+    team = Team.of()
+    b = _passed_then_cut(team)
+    if how == "token_dropped":
+        b.on_liveliness("attack-1", False)
+    for _ in range(ticks):
+        team.step({"attack-2": RECEIVER_SPOT}, (100.0, 300.0), opponents=[DEFENDER])
+    assert b.aborts == ["coordinator attack-1 left the team"]
+
+
 def test_wait_end_times_out_when_the_end_never_comes() -> None:
     """A coordinator that keeps talking but never ends its case (a bug, a stuck body)."""
     team = Team.of()

@@ -118,16 +118,27 @@ def test_every_named_plan_runs_in_process() -> None:
 # --- the command ---------------------------------------------------------------------------------
 
 
-def test_inprocess_seeds_write_a_report_and_exit_with_the_worst_verdict(tmp_path: Path) -> None:
+def test_inprocess_seeds_write_a_report_and_exit_with_the_worst_verdict(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     status = cbrsoccer(
-        ["chaos", "--inprocess", "--seeds", "3", "baseline", "coordinator-kill",
+        ["chaos", "--inprocess", "--seeds", "3", "coordinator-kill", "baseline",
          "--report", str(tmp_path)]
     )  # fmt: skip
     report = json.loads((tmp_path / "report.json").read_text())
+    # The baseline plays first, whatever the order named: the others are judged against it.
     assert [(r["plan"], r["mode"], r["trials"]) for r in report] == [
         ("baseline", "inprocess", 3),
         ("coordinator-kill", "inprocess", 3),
     ]
+    assert report[0]["against_baseline"] is None
+    cost = report[1]["against_baseline"]
+    assert cost["baseline_to_goal_pct"] == report[0]["to_goal_pct"]
+    assert cost["difference"] == round(report[1]["to_goal_pct"] - report[0]["to_goal_pct"], 1)
+    kill_line = next(
+        line for line in capsys.readouterr().err.splitlines() if "coordinator-kill cbr:" in line
+    )
+    assert f"against the baseline's {report[0]['to_goal_pct']} %, p " in kill_line
     verdicts = [r["verdict"] for r in report]
     assert status == {"valid": 0, "invalid": 1, "unknown": 2}[max(verdicts, key=_severity)]
     assert report[1]["faults"]["kill"] == 3
