@@ -286,9 +286,7 @@ def _passed_then_cut(team: Team) -> CBRAttacker:
     return b
 
 
-def test_a_receiver_plays_its_part_out_when_the_coordinator_done_with_its_own_goes_quiet() -> (
-    None
-):
+def test_a_receiver_plays_its_part_out_through_a_done_coordinators_silence() -> None:
     """The coordinator is needed only to end the epoch once it has played its part: a
     receiver does not throw its catch and shot away because the coordinator's beliefs stop
     (its token up: most likely it is losing them), and gives the case up once done."""
