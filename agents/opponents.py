@@ -204,16 +204,8 @@ class RegionKeeper:
             return None
         area = self.region.area
         ux, uy = math.cos(direction), math.sin(direction)
-        across = math.inf
-        if ux > 1e-9:
-            across = (area.x_max - ball[0]) / ux
-        elif ux < -1e-9:
-            across = (area.x_min - ball[0]) / ux
-        side = math.inf
-        if uy > 1e-9:
-            side = (area.y_max - ball[1]) / uy
-        elif uy < -1e-9:
-            side = (area.y_min - ball[1]) / uy
+        across = _exit(ball[0], area.x_min, area.x_max, ux)
+        side = _exit(ball[1], area.y_min, area.y_max, uy)
         if self.clear_length == "half":
             if side < across:
                 return None
@@ -301,6 +293,16 @@ class RegionKeeper:
         else:
             post = self.waiting_spot(view.ball)
         return skills.go_to(view, post, skills.heading_to(post, view.ball))
+
+
+def _exit(position: float, low: float, high: float, step: float) -> float:
+    """How far a point at `position` moving `step` per unit of distance goes before it leaves
+    [low, high] (inf when it does not move along this axis)."""
+    if step > 1e-9:
+        return (high - position) / step
+    if step < -1e-9:
+        return (low - position) / step
+    return math.inf
 
 
 def defender(defending: Goal = "cyan", rules: DefenderRules | None = None) -> RegionKeeper:

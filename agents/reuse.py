@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 from typing import Any, Literal, TypeVar
 
@@ -248,7 +249,7 @@ class Coordination:
         ball_sigma: float,
         present: set[str],
         held: bool,
-        lately: set[str] | frozenset[str] = frozenset(),
+        lately: AbstractSet[str] = frozenset(),
     ) -> None:
         """Abort when the case stops fitting: a timeout, a robot of the case gone, the ball
         moved (`held`: a teammate has the ball, so it is in play). `lately`: teammates whose
@@ -279,7 +280,7 @@ class Coordination:
             if drift > BALL_DRIFT + DRIFT_SIGMAS * spread:
                 self.abort(f"ball {drift:.0f} mm from the case's", unfit=True)
 
-    def _plays_on(self, reuse: Reuse, lately: set[str] | frozenset[str]) -> bool:
+    def _plays_on(self, reuse: Reuse, lately: AbstractSet[str]) -> bool:
         """Whether this robot plays its part out though the coordinator fell silent: it is
         in EXECUTE, the coordinator has played its own part (or has none) and so is needed
         only to end the epoch, and its token is still up and its silence recent (most likely
