@@ -16,6 +16,9 @@ brain sees the percepts as they are, so nothing gets worse without noise.
   prediction moves the ball with the percept's velocity and the carpet's deceleration;
   a sighting is used once (by `seen` and `age`), a missed one only grows σ; a sighting far
   outside the prediction (the ball was kicked or grabbed) restarts the estimate from it.
+  The percept's velocity is the ball's motion, so the prediction's doubt grows little
+  between sightings (a still ball is averaged down to a quarter of a sample's noise)
+  except by what a change of velocity (a push, a kick, a bounce) moved it unpredicted.
 - `PoseFilter`: the robot's own position and heading, each a constant-velocity Kalman
   filter for the measured noise. The robot's own command is its odometry: where it fixes a
   rate (a robot told to stand stands; one told to walk turns at the rate it was told), the
@@ -50,8 +53,10 @@ NOISE_WINDOW = 15
 # σ below these is no noise at all (mm, rad): what motion alone makes of second differences.
 POSITION_NOISE_FLOOR = 10.0
 HEADING_NOISE_FLOOR = 0.02
-# Unmodelled motion of the ball between two ticks (pushes, bounces), mm per √s.
-BALL_PROCESS_NOISE = 100.0
+# Unmodelled motion of the ball between two ticks, mm per √s: the percept's velocity moves
+# the prediction, so what is left is the carpet's model; a push, a kick or a bounce shows
+# as a change of velocity, whose displacement over the interval adds its own doubt.
+BALL_PROCESS_NOISE = 20.0
 # A sighting this many σ of the innovation from the prediction restarts the estimate.
 BALL_GATE = 4.0
 # Unmodelled acceleration of the robot: mm/s² and rad/s².
@@ -186,8 +191,15 @@ class BallFilter:
         position = _roll(previous.position, previous.velocity, dt, self.carpet)
         variance = self._variance + BALL_PROCESS_NOISE**2 * dt
         if fresh:
+            # Since the last sighting (none yet: since the last percept).
+            interval = sighted_at - self._sighted_at if self._sighted_at > -math.inf else dt
+            jolt = math.dist(velocity, _slowed(previous.velocity, interval, self.carpet))
+            variance += (jolt * interval) ** 2
             self._sighted_at = sighted_at
             noise = self.noise.sigma**2
+            if self._variance == 0.0:
+                # The estimate so far is a single sample taken before the noise was measured.
+                variance += noise
             innovation = math.dist(measured, position)
             if noise == 0.0 or innovation > BALL_GATE * math.sqrt(2.0 * (variance + noise)):
                 position, variance = measured, noise  # no noise, or the model is wrong

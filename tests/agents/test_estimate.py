@@ -70,6 +70,64 @@ def test_a_noisy_still_ball_is_known_three_times_better_than_one_sample() -> Non
     assert 1.0 < np.mean(sigmas) / rms < 2.0
 
 
+@pytest.mark.parametrize("seed", [1, 2, 3], ids=["seed1", "seed2", "seed3"])
+def test_a_still_ball_is_known_four_times_better_than_one_sample(seed: int) -> None:
+    # Its percept says it is at rest, so only a push could move it: the filter averages.
+    rng = np.random.default_rng(seed)
+    ball = BallFilter()
+    errors, sigmas = [], []
+    for tick in range(200):
+        x, y = rng.normal(0.0, 100.0, 2)
+        estimate = ball.update(BallPercept(x, y, 0.0, 0.0, True), tick * DT)
+        if tick >= 50:
+            errors.append(math.hypot(*estimate.position))
+            sigmas.append(estimate.sigma)
+    rms = math.sqrt(np.mean(np.square(errors)) / 2.0)
+    assert rms < 100.0 / 4.0
+    assert 1.0 < np.mean(sigmas) / rms < 2.0
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4], ids=["seed1", "seed2", "seed3", "seed4"])
+def test_the_samples_taken_before_the_noise_is_measured_are_not_trusted(seed: int) -> None:
+    # The first few pass through as they are (no noise is known yet); once it is, the
+    # estimate they made is one sample's worth, not exact: a stray one is soon forgotten.
+    rng = np.random.default_rng(seed)
+    ball = BallFilter()
+    for tick in range(9):
+        x, y = (400.0, 0.0) if tick == 3 else rng.normal(0.0, 100.0, 2)
+        estimate = ball.update(BallPercept(x, y, 0.0, 0.0, True), tick * DT)
+    assert math.hypot(*estimate.position) < 200.0
+
+
+@pytest.mark.parametrize("seed", [1, 2, 4, 5], ids=["seed1", "seed2", "seed4", "seed5"])
+def test_a_still_ball_that_is_kicked_is_followed_within_a_few_ticks(seed: int) -> None:
+    # Its velocity changed: the prediction made with the old one doubts itself by as much.
+    rng = np.random.default_rng(seed)
+    ball = BallFilter()
+    for tick in range(30):
+        x, y = rng.normal(0.0, 100.0, 2)
+        ball.update(BallPercept(x, y, 0.0, 0.0, True), tick * DT)
+    errors = []
+    for tick in range(1, 9):
+        truth = rolling(tick)
+        dx, dy = rng.normal(0.0, 100.0, 2)
+        seen = BallPercept(truth.x + dx, truth.y + dy, truth.vx, truth.vy, True)
+        estimate = ball.update(seen, 3.0 + tick * DT)
+        errors.append(math.dist(estimate.position, (truth.x, truth.y)))
+    assert np.mean(errors[2:]) < 100.0
+
+
+def test_a_ball_unseen_at_first_is_estimated_from_its_first_sightings() -> None:
+    rng = np.random.default_rng(6)
+    ball = BallFilter()
+    ball.update(BallPercept(0.0, 0.0, 0.0, 0.0, False, 0.0), 0.0)
+    for tick in range(1, 60):
+        x, y = rng.normal(500.0, 100.0, 2)
+        estimate = ball.update(BallPercept(x, y, 0.0, 0.0, True), tick * DT)
+    assert math.isfinite(estimate.sigma) and 0.0 < estimate.sigma < 50.0
+    assert math.dist(estimate.position, (500.0, 500.0)) < 100.0
+
+
 def test_a_missed_ball_rolls_on_in_the_estimate_and_grows_uncertain() -> None:
     rng = np.random.default_rng(8)
     ball = BallFilter()
