@@ -54,36 +54,27 @@ def test_the_noise_level_is_measured_from_the_stream(sigma: float) -> None:
     assert abs(np.mean(estimates[50:]) / sigma - 1.0) < 0.1
 
 
-def test_a_noisy_still_ball_is_known_three_times_better_than_one_sample() -> None:
-    rng = np.random.default_rng(5)
-    ball = BallFilter()
-    errors, sigmas = [], []
-    for tick in range(200):
-        x, y = rng.normal(0.0, 250.0, 2)
-        estimate = ball.update(BallPercept(x, y, 0.0, 0.0, True), tick * DT)
-        if tick >= 50:
-            errors.append(math.hypot(*estimate.position))
-            sigmas.append(estimate.sigma)
-    rms = math.sqrt(np.mean(np.square(errors)) / 2.0)  # per axis, as σ is
-    assert rms < 250.0 / 3.0
-    # It says how good it is, erring on the safe side (its model lets the ball move).
-    assert 1.0 < np.mean(sigmas) / rms < 2.0
-
-
-@pytest.mark.parametrize("seed", [1, 2, 3], ids=["seed1", "seed2", "seed3"])
-def test_a_still_ball_is_known_four_times_better_than_one_sample(seed: int) -> None:
+@pytest.mark.parametrize(
+    ("sigma", "seed"),
+    [(250.0, 5), (100.0, 1), (100.0, 2), (100.0, 3)],
+    ids=["250mm-seed5", "100mm-seed1", "100mm-seed2", "100mm-seed3"],
+)
+def test_a_noisy_still_ball_is_known_four_times_better_than_one_sample(
+    sigma: float, seed: int
+) -> None:
     # Its percept says it is at rest, so only a push could move it: the filter averages.
     rng = np.random.default_rng(seed)
     ball = BallFilter()
     errors, sigmas = [], []
     for tick in range(200):
-        x, y = rng.normal(0.0, 100.0, 2)
+        x, y = rng.normal(0.0, sigma, 2)
         estimate = ball.update(BallPercept(x, y, 0.0, 0.0, True), tick * DT)
         if tick >= 50:
             errors.append(math.hypot(*estimate.position))
             sigmas.append(estimate.sigma)
-    rms = math.sqrt(np.mean(np.square(errors)) / 2.0)
-    assert rms < 100.0 / 4.0
+    rms = math.sqrt(np.mean(np.square(errors)) / 2.0)  # per axis, as σ is
+    assert rms < sigma / 4.0
+    # It says how good it is, erring on the safe side (its model lets the ball move).
     assert 1.0 < np.mean(sigmas) / rms < 2.0
 
 
