@@ -10,7 +10,8 @@ median of the second differences of the last `NOISE_WINDOW` regular samples (a m
 robot or a rolling ball has second differences of a few millimetres a tick; a kick or a
 grab is one outlier the median ignores). A level below the floor counts as none, and a
 filter without noise passes its measurements through exactly: with perfect percepts the
-brain sees the percepts as they are, so nothing gets worse without noise.
+brain sees the percepts as they are, so nothing gets worse without noise (but for the rare
+ticks of a scrum whose pushes read as a ball's noise: a few in ten thousand).
 
 - `BallFilter`: the ball's position, filtered by a Kalman filter (isotropic) whose
   prediction moves the ball with the percept's velocity and the carpet's deceleration;
