@@ -10,8 +10,7 @@ median of the second differences of the last `NOISE_WINDOW` regular samples (a m
 robot or a rolling ball has second differences of a few millimetres a tick; a kick or a
 grab is one outlier the median ignores). A level below the floor counts as none, and a
 filter without noise passes its measurements through exactly: with perfect percepts the
-brain sees the percepts as they are, so nothing gets worse without noise (but for the rare
-ticks of a scrum whose pushes read as a ball's noise: a few in ten thousand).
+brain sees the percepts as they are, so nothing gets worse without noise.
 
 - `BallFilter`: the ball's position, filtered by a Kalman filter (isotropic) whose
   prediction moves the ball with the percept's velocity and the carpet's deceleration;
@@ -53,6 +52,10 @@ Point = tuple[float, float]
 NOISE_WINDOW = 15
 # σ below these is no noise at all (mm, rad): what motion alone makes of second differences.
 POSITION_NOISE_FLOOR = 10.0
+# A ball's or a reported opponent's second differences reach 12 mm where a scrum pushes it
+# back and forth tick after tick; no noise that small matters to a grab (its reach is 76 mm)
+# or to a body 150 mm across, and perfect percepts must pass through exactly.
+PUSHED_NOISE_FLOOR = 20.0
 HEADING_NOISE_FLOOR = 0.02
 # Unmodelled motion of the ball between two ticks, mm per √s: the percept's velocity moves
 # the prediction, so what is left is the carpet's model; a push, a kick or a bounce shows
@@ -155,7 +158,7 @@ class BallFilter:
     def __init__(self, carpet: float = BALL_DECELERATION) -> None:
         """`carpet`: how the robot believes the carpet slows a free ball (mm/s²)."""
         self.carpet = carpet
-        self.noise = NoiseLevel(POSITION_NOISE_FLOOR, _MEDIAN_2D)
+        self.noise = NoiseLevel(PUSHED_NOISE_FLOOR, _MEDIAN_2D)
         self._estimate: BallEstimate | None = None
         self._variance = 0.0
         self._time = 0.0
@@ -431,7 +434,7 @@ class OpponentFilter:
         for report in reports:
             track = self._tracks.get(report.name)
             if track is None:
-                noise = NoiseLevel(POSITION_NOISE_FLOOR, _MEDIAN_2D)
+                noise = NoiseLevel(PUSHED_NOISE_FLOOR, _MEDIAN_2D)
                 track = self._tracks[report.name] = _Track(noise, ROBOT_ACCELERATION)
             x, y = track.update((report.x, report.y), time)
             positions.append((x, y))

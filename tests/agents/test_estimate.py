@@ -170,6 +170,34 @@ def test_a_noisy_still_pose_is_smoothed_and_its_heading_wraps() -> None:
     assert max(headings) < 0.3 and np.mean(headings) < 0.065
 
 
+def _scrum(tick: int) -> tuple[float, float]:
+    """Where a ball (or a robot) pushed back and forth in a scrum is at `tick`: jerks whose
+    second differences read as 12 mm of noise, the most the simulator's scrums made."""
+    return (
+        1000.0 + 15.0 * math.sin(1.9 * tick) + 3.0 * tick,
+        -200.0 + 10.0 * math.cos(2.3 * tick),
+    )
+
+
+def test_a_ball_pushed_about_in_a_scrum_is_no_noise_it_is_passed_through_exactly() -> None:
+    ball = BallFilter()
+    for tick in range(60):
+        x, y = _scrum(tick)
+        nx, ny = _scrum(tick + 1)
+        seen = BallPercept(x, y, (nx - x) / DT, (ny - y) / DT, True)
+        estimate = ball.update(seen, tick * DT)
+        assert (estimate.position, estimate.sigma) == ((x, y), 0.0)
+
+
+def test_an_opponent_pushed_about_in_a_scrum_is_no_noise_it_is_passed_through_exactly() -> None:
+    opponents = OpponentFilter()
+    for tick in range(60):
+        x, y = _scrum(tick)
+        report = RobotReport("defend-1", x, y, 0.0)
+        assert opponents.update((report,), tick * DT) == [(x, y)]
+        assert opponents.sigma == 0.0
+
+
 def test_a_turning_robots_heading_is_no_noise_it_is_passed_through_exactly() -> None:
     # Turning on the spot at a rate that changes every tick (as a turn to the ball does):
     # the heading's second differences are large, but the command says the turn.
