@@ -43,8 +43,6 @@ HEADING_TOLERANCE = 0.12
 AIM_TOLERANCE = 0.04
 # A grab is tried once the ball is this near the hold point (the world allows GRAB_REACH).
 GRAB_DISTANCE = GRAB_REACH * 0.85
-# After a grab that missed, the robot walks in at this speed for a tick (mm/s).
-GRAB_STEP_SPEED = 250.0
 # A ball rolling this fast (mm/s) within acos(PUSH_ALIGNED) of the robot's heading, and seen
 # within PUSH_NEAR of its hold point, is being pushed by it (`pushing`).
 PUSH_SPEED = (40.0, 350.0)
@@ -94,7 +92,7 @@ class View:
     ball_seen: bool
     holding: bool
     # The robot tried a grab last tick, does not hold the ball, and its estimates are
-    # uncertain: the ball is most likely farther than it seems (`get_ball` steps in).
+    # uncertain: it stands until it may grab again, its estimates sharpening (`get_ball`).
     grab_missed: bool = False
     # σ (mm, per axis) of the brain's estimates of the opponents' positions (0: as seen).
     opponent_sigma: float = 0.0
@@ -328,9 +326,12 @@ def get_ball(view: View, heading: float) -> MotorCommand:
         return turn_to(view, heading)
     near = math.dist(hold_point(view), view.ball) <= GRAB_DISTANCE or pushing(view)
     if near and view.grab_missed:
-        # Grabbed at air: a step forward, then try again (another grab from where it
-        # stands would miss the same way, its estimate of the ball hardly moving).
-        return view.command("walk", vx=GRAB_STEP_SPEED)
+        # Grabbed at air: the estimates are off by more than the reach, and the grab can
+        # be tried again only after its retry. Standing meanwhile, the pose filter
+        # averages its samples against the robot's own command, as the ball filter does a
+        # still ball's, so the next grab is aimed on sharper estimates; a step in (the
+        # reply before the pose filter averaged) spent that time walking blind.
+        return stand(view)
     if near:
         return view.command("grab")
     bx, by = view.ball

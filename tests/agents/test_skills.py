@@ -94,19 +94,20 @@ def test_the_cbr_attacker_goes_from_its_filtered_pose_not_the_percept() -> None:
 
 
 @pytest.mark.parametrize(
-    ("missed", "action"),
-    [(False, "grab"), (True, "walk")],
+    ("missed", "action", "rates"),
+    [(False, "grab", None), (True, "walk", (0.0, 0.0, 0.0))],
     ids=["first-try", "after-a-miss"],
 )
-def test_a_grab_that_missed_is_followed_by_a_step_in_not_the_same_grab(
-    missed: bool, action: str
+def test_a_grab_that_missed_is_followed_by_standing_still_not_the_same_grab(
+    missed: bool, action: str, rates: tuple[float, float, float] | None
 ) -> None:
     # The ball seems 40 mm in front of the hold point: in reach, if the estimate is right.
+    # After a miss the robot stands (its filters average) until it may grab again.
     near = view(pose=(0.0, 0.0, 0.0), ball=(skills.HOLD_DISTANCE + 40.0, 0.0))
     command = skills.get_ball(replace(near, grab_missed=missed), 0.0)
     assert command.action == action
-    if missed:
-        assert (command.vx, command.vy, command.omega) == (skills.GRAB_STEP_SPEED, 0.0, 0.0)
+    if rates is not None:
+        assert (command.vx, command.vy, command.omega) == rates
 
 
 @pytest.mark.parametrize(
