@@ -92,7 +92,7 @@ class View:
     ball_seen: bool
     holding: bool
     # The robot tried a grab last tick, does not hold the ball, and its estimates are
-    # uncertain: it stands until it may grab again, its estimates sharpening (`get_ball`).
+    # uncertain: it stands a tick before grabbing again, its estimates sharpening (`get_ball`).
     grab_missed: bool = False
     # σ (mm, per axis) of the brain's estimates of the opponents' positions (0: as seen).
     opponent_sigma: float = 0.0
@@ -326,11 +326,12 @@ def get_ball(view: View, heading: float) -> MotorCommand:
         return turn_to(view, heading)
     near = math.dist(hold_point(view), view.ball) <= GRAB_DISTANCE or pushing(view)
     if near and view.grab_missed:
-        # Grabbed at air: the estimates are off by more than the reach, and the grab can
-        # be tried again only after its retry. Standing meanwhile, the pose filter
-        # averages its samples against the robot's own command, as the ball filter does a
-        # still ball's, so the next grab is aimed on sharper estimates; a step in (the
-        # reply before the pose filter averaged) spent that time walking blind.
+        # Grabbed at air: the estimates are off by more than the reach, and a grab at once
+        # would miss the same way. Standing a tick, the pose filter averages its samples
+        # against the robot's own command, as the ball filter does a still ball's, so the
+        # next grab is aimed on sharper estimates (and once they no longer put the ball in
+        # reach, the robot walks to it); a step in (the reply before the pose filter
+        # averaged) walked blind.
         return stand(view)
     if near:
         return view.command("grab")

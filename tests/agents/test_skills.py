@@ -102,7 +102,7 @@ def test_a_grab_that_missed_is_followed_by_standing_still_not_the_same_grab(
     missed: bool, action: str, rates: tuple[float, float, float] | None
 ) -> None:
     # The ball seems 40 mm in front of the hold point: in reach, if the estimate is right.
-    # After a miss the robot stands (its filters average) until it may grab again.
+    # After a miss the robot stands a tick (its filters average) before it grabs again.
     near = view(pose=(0.0, 0.0, 0.0), ball=(skills.HOLD_DISTANCE + 40.0, 0.0))
     command = skills.get_ball(replace(near, grab_missed=missed), 0.0)
     assert command.action == action
