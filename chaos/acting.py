@@ -4,8 +4,10 @@ A robot acts as coordinator from a `state` entry naming itself coordinator in a 
 than INITIAL until its next `state` entry that says otherwise, and at the tick of every
 `case` or `epoch_end` it sends. A process that is killed, exits or is paused stops acting at
 the tick the launcher's entry falls in (the tick is inclusive: it may have acted in it); a
-paused one acts again from its first entry after it resumes, if it still holds the claim.
-An open claim lasts to the last tick recorded in its trial.
+paused one acts again from its first entry after it resumes, if it still holds the claim,
+and one resumed after its trial ended acts in that trial only at the ticks its late entries
+record (what the stop interrupted). An open claim lasts to the last tick recorded in its
+trial.
 
 Partitions: a `fault` entry that partitions (`PARTITIONING`, or `data.partitions` true)
 opens a window at its `phase: begin` and closes it at the next `phase: end` of the same
@@ -75,6 +77,7 @@ def coordinators(story: Story) -> Coordinators:
     struck: dict[int, Stint] = {}
     epochs: dict[int, Epoch] = {}
     lost: list[TimelineEntry] = []
+    resumed_late: dict[Robot, int] = {}  # → the trial that ended while it was paused
 
     def close(robot: Robot, last: int) -> Stint:
         stint = open_.pop(robot)
@@ -122,11 +125,18 @@ def coordinators(story: Story) -> Coordinators:
         if paused is not None and paused.trial == entry.trial:
             # Running again after a pause, and still believing it coordinates.
             open_[robot] = replace(paused, first=entry.tick, evidence=entry)
+            if story.trial_ends.get(entry.trial, len(story.entries)) < seq:
+                # Resumed after its trial ended: stopped from the pause on, it can have acted
+                # in that trial only at the ticks its own late entries record (a record the
+                # stop interrupted), not to the trial's last tick.
+                resumed_late[robot] = entry.trial
         if entry.kind == "send":
             if _acts(entry):
                 stints.append(
                     Stint(*robot, entry.trial, entry.tick, entry.tick, epoch, evidence=entry)
                 )
+            if resumed_late.get(robot) == entry.trial and robot in open_:
+                close(robot, entry.tick)
             continue
         current = open_.get(robot)
         acting = coordinating(entry)
@@ -138,6 +148,8 @@ def coordinators(story: Story) -> Coordinators:
             current = None
         if acting and current is None:
             open_[robot] = Stint(*robot, entry.trial, entry.tick, entry.tick, epoch, entry)
+        if resumed_late.get(robot) == entry.trial and robot in open_:
+            close(robot, entry.tick)
     for robot in list(open_):
         close(robot, story.last_tick[open_[robot].trial])
     return Coordinators(stints, struck, epochs, lost)

@@ -414,6 +414,36 @@ def test_a_paused_coordinator_that_wakes_and_yields_is_valid() -> None:
     assert check_one_coordinator(woken).verdict == "valid"
 
 
+def paused_past_its_trial(late_tick: int) -> list[TimelineEntry]:
+    """attack-2 coordinates, is paused at tick 10 and resumed only after the trial ends, when
+    it writes the record of tick `late_tick` the stop interrupted; attack-1 took over at 12."""
+    run = Run().run("begin").trial("begin", tick=0)
+    run.send(B, "case", tick=2).state(B, "ADAPT", tick=2)
+    run.state(A, "ADAPT", tick=10)
+    run.process(B, "pause")
+    run.send(A, "elect", tick=12, epoch=E2, coordinator=A)
+    run.state(A, "ADAPT", tick=12, epoch=E2, coordinator=A)
+    run.state(A, "INITIAL", tick=50, epoch=E2)
+    run.trial("end", tick=60)
+    run.process(B, "resume")
+    run.state(B, "WAIT_END", tick=late_tick)
+    return ending(run)
+
+
+@pytest.mark.parametrize(
+    ("late_tick", "verdict"),
+    [(11, "valid"), (12, "invalid")],
+    ids=["before-the-successor", "beside-the-successor"],
+)
+def test_a_coordinator_resumed_after_its_trial_acts_only_at_its_late_records(
+    late_tick: int, verdict: str
+) -> None:
+    # Its claim does not run on to the trial's last tick: it was stopped all that while.
+    result = check_one_coordinator(paused_past_its_trial(late_tick))
+    assert result.verdict == verdict
+    assert result.figures["split_brain_ticks"] == (0 if verdict == "valid" else 1)
+
+
 def test_one_coordinator_on_a_truncated_timeline_is_unknown() -> None:
     result = check_one_coordinator(truncated(clean_play()))
     assert result.summary == (
