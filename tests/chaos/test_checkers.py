@@ -389,14 +389,20 @@ def test_a_killed_coordinator_stops_acting_at_once() -> None:
     assert result.verdict == "valid"
 
 
-def paused_coordinator(wakes: Callable[[Run], object]) -> list[TimelineEntry]:
-    """attack-2 is paused at tick 10; attack-1 takes over at tick 12; attack-2 `wakes`."""
+def a_takes_over_from_paused_b() -> Run:
+    """attack-2 coordinates, is paused at tick 10; attack-1 takes over at tick 12."""
     run = Run().run("begin").trial("begin", tick=0)
     run.send(B, "case", tick=2).state(B, "ADAPT", tick=2)
     run.state(A, "ADAPT", tick=10)
     run.process(B, "pause")
     run.send(A, "elect", tick=12, epoch=E2, coordinator=A)
     run.state(A, "ADAPT", tick=12, epoch=E2, coordinator=A)
+    return run
+
+
+def paused_coordinator(wakes: Callable[[Run], object]) -> list[TimelineEntry]:
+    """attack-2 is paused at tick 10; attack-1 takes over at tick 12; attack-2 `wakes`."""
+    run = a_takes_over_from_paused_b()
     run.process(B, "resume")
     wakes(run)
     run.state(B, "INITIAL", tick=31, epoch=E2)
@@ -417,12 +423,7 @@ def test_a_paused_coordinator_that_wakes_and_yields_is_valid() -> None:
 def paused_past_its_trial(late_tick: int) -> list[TimelineEntry]:
     """attack-2 coordinates, is paused at tick 10 and resumed only after the trial ends, when
     it writes the record of tick `late_tick` the stop interrupted; attack-1 took over at 12."""
-    run = Run().run("begin").trial("begin", tick=0)
-    run.send(B, "case", tick=2).state(B, "ADAPT", tick=2)
-    run.state(A, "ADAPT", tick=10)
-    run.process(B, "pause")
-    run.send(A, "elect", tick=12, epoch=E2, coordinator=A)
-    run.state(A, "ADAPT", tick=12, epoch=E2, coordinator=A)
+    run = a_takes_over_from_paused_b()
     run.state(A, "INITIAL", tick=50, epoch=E2)
     run.trial("end", tick=60)
     run.process(B, "resume")
